@@ -516,6 +516,7 @@ class Crowd:
         hands[:, :2] = xy + pk.rest
         hands[:, 2] = pk.wrist
         reaching = pk.reach & (world.flyer_holder() is None)
+        onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
         for k in np.flatnonzero(reaching | ~pk.at_rest):
@@ -524,7 +525,11 @@ class Crowd:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
                 flyer = np.asarray(world.hand_position(), dtype=float)
                 shoulder = self._shoulder(p, q, flyer[:2])
-                within = float(np.linalg.norm(flyer - shoulder)) <= p.body.arm_length
+                # The hand sets off one movement time before the flyer is within arm's length
+                # (at the current walking speed) and heads for it; step_hand keeps it on the
+                # arm's sphere until the flyer is within reach.
+                onset = p.body.arm_length + float(np.hypot(*pk.vel[k])) * onset_s
+                within = float(np.linalg.norm(flyer - shoulder)) <= onset
                 target = flyer if within else self._rest_hand(p, q)
             else:
                 shoulder = self._shoulder(p, q, None)

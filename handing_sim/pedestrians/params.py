@@ -228,6 +228,13 @@ class HandParams:
     reach_slowdown: Param = _a(
         0.7, "x", "walkers slow to ~70% of their free speed while reaching for an object"
     )
+    reach_onset: Param = _m(
+        0.6,
+        "s",
+        "walkers start the reach about one prehension movement time (0.5-1 s, Jeannerod 1984) "
+        "before the object is within arm's length, so that hand and object meet without a "
+        "stop (reaching while walking: Carnahan, McFadyen, Cockell & Halverson 1996)",
+    )
 
 
 @dataclass(frozen=True)
