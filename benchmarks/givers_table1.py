@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import argparse
 
-from scipy import stats
-
 from handing_sim import scenario
-from handing_sim.givers import STRATEGIES, givers_summary, observed_table, simulate
+from handing_sim.givers import STRATEGIES, givers_summary, simulate, table1_check
 
 
 def main() -> None:
@@ -24,19 +22,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=20130624)
     args = parser.parse_args()
     summary = givers_summary(simulate(scenario.load("giver_study"), args.trials, args.seed))
-    observed = observed_table()
-    ratios = {}
-    for s in STRATEGIES:
-        p = summary[s]["success_ratio"] or 0.0
-        ratios[s] = p
-        obs = observed[s]
-        lo, hi = stats.binom.ppf(0.025, obs.trials, p), stats.binom.ppf(0.975, obs.trials, p)
-        verdict = "reproduced" if lo <= obs.received <= hi else "NOT reproduced"
+    for r in table1_check(summary):
+        verdict = "reproduced" if r.reproduced else "NOT reproduced"
         print(
-            f"{s:34} simulated {summary[s]['received']}/{summary[s]['trials']} ({p:.0%}); "
-            f"observed {obs.received}/{obs.trials}, 95% band at p: [{lo:.0f}, {hi:.0f}] "
+            f"{r.strategy:34} simulated {summary[r.strategy]['received']}/"
+            f"{summary[r.strategy]['trials']} ({r.simulated:.0%}); observed "
+            f"{r.observed.received}/{r.observed.trials}, 95% band at p: {list(r.band)} "
             f"-> {verdict}"
         )
+    ratios = {s: summary[s]["success_ratio"] or 0.0 for s in STRATEGIES}
     best = max(ratios, key=ratios.get)
     verdict = "as in Table 1" if best == STRATEGIES[3] else "NOT as in Table 1"
     print(f"most successful: {best} ({verdict})")

@@ -87,6 +87,41 @@ def givers_summary(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
                 "ci95": list(wilson_interval(obs.received, obs.trials)),
             },
         }
+    for r in table1_check(out):
+        if out[r.strategy]["trials"]:
+            out[r.strategy]["observed"]["band95_at_simulated"] = list(r.band)
+            out[r.strategy]["observed"]["reproduced"] = r.reproduced
+    return out
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """Whether one strategy's observed count is what the simulation predicts at its N."""
+
+    strategy: str
+    simulated: float  # success ratio
+    observed: Observed
+    band: tuple[int, int]  # central 95% binomial interval of the count at the observed N
+
+    @property
+    def reproduced(self) -> bool:
+        return self.band[0] <= self.observed.received <= self.band[1]
+
+
+def table1_check(summary: dict[str, Any]) -> list[Reproduction]:
+    """Each strategy's observed Table 1 count against the binomial 95% band that the simulated
+    ratio gives at the observed number of attempts (scipy's binomial quantiles)."""
+    from scipy import stats
+
+    observed = observed_table()
+    out = []
+    for strategy in STRATEGIES:
+        if strategy not in summary:
+            continue
+        p = summary[strategy]["success_ratio"] or 0.0
+        obs = observed[strategy]
+        lo, hi = stats.binom.ppf([0.025, 0.975], obs.trials, p)
+        out.append(Reproduction(strategy, p, obs, (int(lo), int(hi))))
     return out
 
 
