@@ -76,26 +76,34 @@ def ground_truth_reaction(
             for d in decisions
         )
         walked_on = last_take is not None and last_take.take_mode is TakeMode.WALK
-        if (avoided_first and not walked_on) or (
-            last_take is not None and last_take.take_mode is TakeMode.TURN_BACK
+        # Turning back is also carried out without a new decision: a walker whose reach
+        # passed the flyer by turns round for it (behaviour.Mind keeps the take going).
+        took = rec.took_t if rec.took_t is not None else math.inf
+        came_back = any(
+            b.mode == "turn_back" and not b.following and b.t <= took for b in rec.behaviour_trace
+        )
+        if (
+            (avoided_first and not walked_on)
+            or came_back
+            or (last_take is not None and last_take.take_mode is TakeMode.TURN_BACK)
         ):
             return Reaction.TURNED_BACK
         # Stopping to receive is a stop carried out: a take planned as a stop whose hand met
         # the flyer before the person stood still was received on the move, and a take planned
         # on the move that ended standing (slowing to reach, a hand waiting for the arm) was a
         # stop.
-        took = rec.took_t if rec.took_t is not None else math.inf
         before = [b for b in rec.behaviour_trace if took - STOP_BEFORE_HANDOVER <= b.t <= took]
         if _stood(before, _REACHING_MODES):
             return Reaction.STOPPED_AND_RECEIVED
         return Reaction.KEPT_WALKING
-    # Not received. Avoiding is either decided (a visible planned detour, own or the partner's,
-    # whom the pair's follow mechanism copies) or reflexive: collision avoidance that the
-    # giver's presence caused, moving the person sideways by a visible amount.
-    if any(_avoiding(d) for d in decisions) or deflection_since(rec, t_start) >= VISIBLE_DETOUR:
-        return Reaction.AVOIDED
-    partner = _record(log, rec.partner_id) if rec.partner_id is not None else None
-    if partner is not None and any(_avoiding(d) for d in partner.decisions if d.t >= t_start):
+    # Not received. Avoiding is either decided and carried out (a detour, own or the partner's,
+    # whom the pair's follow mechanism copies, that took the person a visible distance away
+    # from the giver within the window) or reflexive: collision avoidance that the giver's
+    # presence caused, moving the person away from it by a visible amount.
+    if (
+        detour_walked_since(rec, t_start) >= VISIBLE_DETOUR
+        or deflection_since(rec, t_start) >= VISIBLE_DETOUR
+    ):
         return Reaction.AVOIDED
     # Stopping to observe is a decision carried out: standing still while watching the giver
     # or waiting for its flyer (own or copied from a partner). A watch cut short before the
@@ -123,7 +131,34 @@ def _stood(steps: list[BehaviourStep], modes: frozenset[str]) -> bool:
     return False
 
 
+def detour_walked_since(rec: PersonRecord, t_start: float) -> float:
+    """Largest sideways distance (m) walked away from the giver in a detour begun at or after
+    t_start (own, or the partner's copied by the pair). A detour begun earlier was a route
+    chosen before the window: inside it the person only walks that chosen line on, which is
+    no change of direction (and is what the coder, measuring from t_start, sees)."""
+    best, prev_t, counted = 0.0, None, False
+    for b in rec.behaviour_trace:
+        if b.mode != "detour":
+            prev_t = None
+            continue
+        if prev_t is None or b.t - prev_t > 0.15:  # a new detour run
+            counted = b.t >= t_start - 1e-9
+        prev_t = b.t
+        if counted:
+            best = max(best, b.detour_m)
+    return best
+
+
 def deflection_since(rec: PersonRecord, t_start: float) -> float:
-    """Largest reflexive sideways displacement caused by the giver (m) from t_start on."""
-    trace = [d for t, d in rec.deflection_trace if t >= t_start]
-    return max(trace, default=0.0)
+    """Largest reflexive sideways displacement away from the giver (m) that it caused from
+    t_start on, counted from the displacement already reached at t_start."""
+    best, base, prev_t = 0.0, 0.0, None
+    for t, d in rec.deflection_trace:
+        if prev_t is None or t - prev_t > 0.15:  # the robot came back into range: from 0
+            base = 0.0
+        prev_t = t
+        if t < t_start:
+            base = d
+            continue
+        best = max(best, d - base)
+    return best

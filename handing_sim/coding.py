@@ -32,6 +32,11 @@ AVOID_SHIFT = 0.3  # m
 # their walking direction by more than 100 deg (a reversal, not a swerve).
 RETURN_SHIFT = 0.25  # m
 REVERSAL = np.radians(100.0)
+# Walking direction is judged over half a second (about one step) and only where the person
+# covered at least 0.15 m in it (0.3 m/s, the slowest walk): a shuffle or a small step back
+# while giving way is not a change of walking direction.
+TURN_WINDOW = 0.5  # s
+TURN_MIN_STEP = 0.15  # m
 # Observing means stopping where the robot is the obvious focus: within 5 m (public-distance
 # boundary of Hall's proxemics, beyond which a stop is not "in front of the robot").
 OBSERVE_RANGE = 5.0  # m
@@ -132,8 +137,11 @@ def code(obs: Observation) -> Coding:
     avoid_shift = float(lat.max(initial=0.0))
     i_peak = int(np.argmax(lat)) if len(lat) else 0
     return_shift = float(lat[i_peak] - lat[i_peak:].min(initial=lat[i_peak])) if len(lat) else 0.0
-    steps = np.diff(xy[:end], axis=0)
-    moving = np.linalg.norm(steps, axis=1) > 0.02
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
+    lag = max(1, round(TURN_WINDOW / dt))
+    path = xy[:end]
+    steps = path[lag:] - path[:-lag] if len(path) > lag else np.empty((0, 2))
+    moving = np.linalg.norm(steps, axis=1) >= TURN_MIN_STEP
     turn = 0.0
     if moving.any():
         dirs = steps[moving] / np.linalg.norm(steps[moving], axis=1, keepdims=True)

@@ -4,8 +4,9 @@ avoidance measured against ORCA without the robot, pairs reacting together."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from handing_sim.agreement import ground_truth_reaction
+from handing_sim.agreement import deflection_since, detour_walked_since, ground_truth_reaction
 from handing_sim.geometry import Geometry
 from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.log import (
@@ -41,18 +42,45 @@ def test_reflexive_avoidance_counts_inside_the_window_only():
     assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.AVOIDED
 
 
-def test_a_planned_detour_is_avoiding_only_when_visible():
+def test_reflexive_avoidance_under_way_counts_from_the_window_start():
+    """A deflection of 0.35 m at t_start that grows to 0.45 m added 0.1 m in view."""
     rec = _record()
-    small = P.obstruction.detour_margin.value  # margin + this stays under 0.3 m
-    rec.decisions = [DecisionEvent(6.0, Decision.AVOID, "obstruction", detour_m=0.3 - 2 * small)]
-    assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.PASSED_BY
+    rec.deflection_trace = [(round(4.0 + 0.1 * k, 1), 0.25 + 0.02 * k) for k in range(11)]
+    assert deflection_since(rec, 4.55) == pytest.approx(0.45 - 0.35)
+    assert ground_truth_reaction({0: rec}, 0, False, 4.55) is Reaction.PASSED_BY
+    assert ground_truth_reaction({0: rec}, 0, False, 0.0) is Reaction.AVOIDED
+
+
+def _detour(t0: float, away_mps: float, seconds: float, following: bool = False) -> list:
+    n = round(seconds / 0.1)
+    return [
+        BehaviourStep(round(t0 + 0.1 * k, 1), "detour", following, 1.2, away_mps * 0.1 * (k + 1))
+        for k in range(n)
+    ]
+
+
+def test_a_decided_detour_is_avoiding_only_when_walked_visibly_away():
+    rec = _record()
     rec.decisions = [DecisionEvent(6.0, Decision.AVOID, "obstruction", detour_m=0.5)]
+    rec.behaviour_trace = _detour(6.0, 0.1, 2.0)  # 0.2 m: a nudge
+    assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.PASSED_BY
+    rec.behaviour_trace = _detour(6.0, -0.3, 2.0)  # 0.6 m, but toward the giver
+    assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.PASSED_BY
+    rec.behaviour_trace = _detour(6.0, 0.3, 2.0)  # 0.6 m away
+    assert detour_walked_since(rec, 5.0) == pytest.approx(0.6)
     assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.AVOIDED
+    # Begun before the robot chose the person: a route already taken, not a change in view.
+    assert detour_walked_since(rec, 6.05) == 0.0
+    assert ground_truth_reaction({0: rec}, 0, False, 6.05) is Reaction.PASSED_BY
+    # A second detour begun in the window counts from its own start.
+    rec.behaviour_trace += _detour(9.0, 0.2, 2.0)
+    assert detour_walked_since(rec, 6.05) == pytest.approx(0.4)
 
 
 def test_a_partner_detour_takes_the_pair_along():
     me, partner = _record(0, 1), _record(1, 0)
     partner.decisions = [DecisionEvent(6.0, Decision.AVOID, "obstruction", detour_m=0.5)]
+    me.behaviour_trace = _detour(6.0, 0.3, 2.0, following=True)
     assert ground_truth_reaction({0: me, 1: partner}, 0, False, 5.0) is Reaction.AVOIDED
 
 
@@ -83,6 +111,21 @@ def test_receiving_on_the_move_or_standing():
     assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.KEPT_WALKING
     rec.decisions = [DecisionEvent(6.0, Decision.TAKE, "offer", take_mode=TakeMode.TURN_BACK)]
     assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.TURNED_BACK
+
+
+def test_a_reach_that_overshot_and_turned_round_is_turning_back():
+    """Decided on the move, but the walker passed the flyer by and turned round for it: the
+    take went on without a new decision, and the turn shows in how it was carried out."""
+    rec = _record()
+    rec.decisions = [DecisionEvent(6.0, Decision.TAKE, "offer", take_mode=TakeMode.WALK)]
+    rec.took_t = 9.5
+    rec.behaviour_trace = _steps("reach_walk", 6.0, 8.0, 0.9) + _steps("turn_back", 8.0, 9.5, 0.5)
+    assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.TURNED_BACK
+    # A partner's turn copied by the pair is not this person's.
+    rec.behaviour_trace = _steps("reach_walk", 6.0, 8.0, 0.9) + [
+        BehaviourStep(8.0 + 0.1 * k, "turn_back", True, 0.5, 0.0) for k in range(15)
+    ]
+    assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.KEPT_WALKING
 
 
 def test_counterfactual_without_robot_leaves_the_simulation_alone():

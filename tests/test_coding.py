@@ -66,6 +66,22 @@ def test_turning_around_and_walking_away_is_avoiding():
     assert coding.code(observe(t, xy)).reaction is Reaction.AVOIDED
 
 
+def test_a_small_step_back_while_giving_way_is_not_a_reversal():
+    # Slowing near the robot and shuffling 0.1 m back for 0.3 s before walking on.
+    t, xy = walk([(4.0, 1.3, 0.0), (0.6, 0.3, 0.0), (0.3, -0.33, 0.0), (5.0, 1.3, 0.0)])
+    coded = coding.code(observe(t, xy, robot=np.array([0.0, 1.5])))
+    assert coded.reaction is Reaction.PASSED_BY
+    assert coded.turn_rad < coding.REVERSAL
+
+
+def test_walking_back_a_step_is_a_reversal():
+    # The same, but walking back 0.5 m (1.5 s at 0.35 m/s): the walking direction reversed.
+    t, xy = walk([(4.0, 1.3, 0.0), (0.6, 0.3, 0.0), (1.5, -0.35, 0.0), (5.0, 1.3, 0.0)])
+    coded = coding.code(observe(t, xy, robot=np.array([0.0, 1.5])))
+    assert coded.turn_rad > coding.REVERSAL
+    assert coded.reaction is Reaction.AVOIDED
+
+
 def test_stopped_and_received():
     t, xy = walk([(5.0, 1.3, 0.0), (2.0, 0.0, 0.0), (4.0, 1.3, 0.0)])
     assert coding.code(observe(t, xy, handover=6.5)).reaction is Reaction.STOPPED_AND_RECEIVED

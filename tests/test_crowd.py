@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from handing_sim.agreement import detour_walked_since, ground_truth_reaction
 from handing_sim.geometry import Geometry
 from handing_sim.handover import HandoverMonitor
 from handing_sim.pedestrians import crowd as crowd_module
@@ -20,6 +21,7 @@ from handing_sim.pedestrians.flows import FlowConfig, Traits
 from handing_sim.pedestrians.log import Decision, TakeMode
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import GiverAppearance, giver_appearance
+from handing_sim.reactions import Reaction
 from handing_sim.world import World
 
 P = PedestrianParams()
@@ -259,3 +261,27 @@ def test_real_robot_arm_hands_a_flyer_to_a_willing_walker():
     assert handover is not None and crowd.log[0].took_t == handover
     assert min(speeds[10:]) > 0.5  # took it without stopping
     assert not crowd.contacts
+
+
+def test_detour_away_from_a_giver_in_the_path_is_logged_as_walked_away():
+    """A giver standing on the walking line: the walker who notices it steps aside; the ground
+    truth logs the sideways distance walked away from it (positive), which the coder's
+    agreement labelling reads as avoiding."""
+    world = StandingGiverWorld((0.0, 0.1), (0.0, -0.2, 0.8), arm_forward=0.0)
+    crowd = _one_walker(willingness=-8.0)
+    ys = []
+    for k in range(int(9.0 / 0.1)):
+        t = k * 0.1
+        giver = giver_appearance(world, t, (), True)
+        crowd.step(t, giver, world.robot_pose()[:2], world.robot_velocity())
+        _, xy, _, _, _ = crowd.ground_truth()
+        if len(xy) and abs(xy[0, 0]) < 1.0:
+            ys.append(float(xy[0, 1]))
+        crowd.sync_world(world, t + 0.1)
+    rec = crowd.log[0]
+    assert rec.decided(Decision.AVOID)
+    walked = detour_walked_since(rec, 0.0)
+    assert walked >= 0.3
+    # Away from the giver (on the walker's left): to the right, i.e. toward -y.
+    assert min(ys) < 0.1 - 0.3
+    assert ground_truth_reaction(crowd.log, 0, False, 0.0) is Reaction.AVOIDED

@@ -333,10 +333,14 @@ class Crowd:
                 p.deflection = 0.0
                 continue
             normal = np.array([-pref[k][1], pref[k][0]]) / speed
-            p.deflection += float((new[k] - alone[k]) @ normal) * dt
+            # Signed away from the robot: a push toward it is no avoidance of it.
+            to_robot = np.asarray(robot_xy) - xy[k]
+            away = -1.0 if float(to_robot @ normal) > 0 else 1.0
+            p.deflection += away * float((new[k] - alone[k]) @ normal) * dt
             rec = p.mind.record
-            rec.giver_deflection_m = max(rec.giver_deflection_m, abs(p.deflection))
-            rec.deflection_trace.append((float(t), abs(p.deflection)))
+            shown = max(0.0, p.deflection)
+            rec.giver_deflection_m = max(rec.giver_deflection_m, shown)
+            rec.deflection_trace.append((float(t), shown))
 
     def _log_behaviour(
         self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray, dt: float
@@ -344,9 +348,10 @@ class Crowd:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and how far sideways a detour has taken them so far)."""
         for p, intent, v in zip(people, intents, vel, strict=True):
-            mode, following = intent.mode, False
+            mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK and p.partner is not None and p.partner in self._people:
-                mode = self._people[p.partner].mind.intent.mode
+                copied = self._people[p.partner].mind.intent
+                mode, side = copied.mode, copied.side
                 following = mode is not Mode.WALK
             if mode is Mode.WALK:
                 p.detour_walked = 0.0
@@ -354,13 +359,12 @@ class Crowd:
             if mode is Mode.DETOUR:
                 to_goal = p.goal - p.xy
                 u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
-                p.detour_walked += float(v[1] * u[0] - v[0] * u[1]) * dt
+                # side +1: the giver passes on my left, so away from it is to my right.
+                p.detour_walked -= side * float(v[1] * u[0] - v[0] * u[1]) * dt
             else:
                 p.detour_walked = 0.0
             p.mind.record.behaviour_trace.append(
-                BehaviourStep(
-                    float(t), mode.value, following, float(np.hypot(*v)), abs(p.detour_walked)
-                )
+                BehaviourStep(float(t), mode.value, following, float(np.hypot(*v)), p.detour_walked)
             )
 
     def _preferred(self, p: _Person, intent: Intent, giver: GiverAppearance | None) -> np.ndarray:

@@ -58,7 +58,7 @@ class BehaviourStep:
     mode: str  # behaviour.Mode value
     following: bool
     speed: float
-    detour_m: float
+    detour_m: float  # sideways distance walked away from the giver in this detour (- toward it)
 
 
 @dataclass
@@ -82,14 +82,16 @@ class PersonRecord:
     decisions: list[DecisionEvent] = field(default_factory=list)
     took_t: float | None = None
     left_t: float | None = None
-    # Largest sideways displacement (m) that the giver's presence caused through collision
-    # avoidance (ORCA with the giver minus ORCA without it) within DEFLECTION_RANGE of it:
-    # avoiding without a decision.
+    # Largest sideways displacement (m) away from the giver that its presence caused through
+    # collision avoidance (ORCA with the giver minus ORCA without it) within DEFLECTION_RANGE
+    # of it: avoiding without a decision.
     giver_deflection_m: float = 0.0
-    # (t, |running deflection|) at each 10 Hz step it was tracked, for windowed reading.
+    # (t, running deflection away from the giver, floored at 0) at each 10 Hz step it was
+    # tracked, for windowed reading.
     deflection_trace: list[tuple[float, float]] = field(default_factory=list)
     # How each decision was carried out: at each 10 Hz step in a mode other than walking on,
-    # (t, mode, following, speed m/s, |sideways distance walked in this detour| m), where
+    # (t, mode, following, speed m/s, sideways distance walked away from the giver in this
+    # detour m), where
     # `following` means the mode is the partner's, copied by the pair's follow mechanism.
     behaviour_trace: list[BehaviourStep] = field(default_factory=list)
 
