@@ -285,3 +285,31 @@ def test_detour_away_from_a_giver_in_the_path_is_logged_as_walked_away():
     # Away from the giver (on the walker's left): to the right, i.e. toward -y.
     assert min(ys) < 0.1 - 0.3
     assert ground_truth_reaction(crowd.log, 0, False, 0.0) is Reaction.AVOIDED
+
+
+def test_the_hand_sets_off_before_the_flyer_is_within_arm_length():
+    """A walker who decided to take starts the reach one movement time ahead: when the flyer
+    first comes within arm's length of the shoulder, the hand has already left its rest point
+    and is on its way, so that hand and flyer meet without the walker stopping."""
+    world = StandingGiverWorld((0.0, 0.9), (0.05, 0.5, 0.632 * H))
+    crowd = _one_walker(willingness=6.0)
+    monitor = HandoverMonitor()
+    body = crowd._people[0].body
+    first_within = None
+    for k in range(90):
+        t = k * 0.1
+        crowd.step(t, giver_appearance(world, t, (), True), world.robot_pose()[:2], np.zeros(2))
+        for j in range(round(0.1 / DT)):
+            ts = t + (j + 1) * DT
+            crowd.sync_world(world, ts)
+            p = crowd._people.get(0)
+            if first_within is None and p is not None and p.mind.intent.reach:
+                shoulder = crowd._shoulder(p, p.xy, world.hand_position()[:2])
+                if np.linalg.norm(world.hand_position() - shoulder) <= body.arm_length:
+                    first_within = crowd.hand_of(0) - crowd._rest_hand(p)
+            slot = monitor.update(world, ts)
+            if slot is not None:
+                crowd.on_handover(slot, ts)
+    assert first_within is not None
+    assert np.linalg.norm(first_within) > 0.15  # already raised toward the flyer
+    assert crowd.log[0].took_t is not None
