@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from handing_sim.coding import STOP_BEFORE_HANDOVER, STOP_DWELL, STOP_SPEED
 from handing_sim.pedestrians.calibrated import default_params
 from handing_sim.pedestrians.log import (
@@ -132,20 +134,32 @@ def _stood(steps: list[BehaviourStep], modes: frozenset[str]) -> bool:
 
 
 def detour_walked_since(rec: PersonRecord, t_start: float) -> float:
-    """Largest sideways distance (m) walked away from the giver in a detour begun at or after
-    t_start (own, or the partner's copied by the pair). A detour begun earlier was a route
-    chosen before the window: inside it the person only walks that chosen line on, which is
-    no change of direction (and is what the coder, measuring from t_start, sees)."""
-    best, prev_t, counted = 0.0, None, False
+    """Largest sideways shift (m) away from the giver that a detour (own, or the partner's
+    copied by the pair) made from t_start on, measured from the line the person was walking
+    when the detour began, or at t_start for one already under way then: a detour chosen
+    earlier and walked on as a straight line makes no change of direction in the window."""
+    best = 0.0
+    ref: BehaviourStep | None = None
+    u = np.zeros(2)
+    prev_t: float | None = None
     for b in rec.behaviour_trace:
         if b.mode != "detour":
-            prev_t = None
+            prev_t, ref = None, None
             continue
         if prev_t is None or b.t - prev_t > 0.15:  # a new detour run
-            counted = b.t >= t_start - 1e-9
+            ref = None
         prev_t = b.t
-        if counted:
-            best = max(best, b.detour_m)
+        if b.t < t_start - 1e-9:
+            continue
+        if ref is None:
+            heading = np.array([b.prior_vx, b.prior_vy])
+            norm = float(np.hypot(*heading))
+            if norm < 0.1:  # standing when it began: no walking line to leave
+                continue
+            ref, u = b, heading / norm
+        normal = np.array([-u[1], u[0]])
+        shift = ref.away_left * float(np.array([b.x - ref.x, b.y - ref.y]) @ normal)
+        best = max(best, shift)
     return best
 
 

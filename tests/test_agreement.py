@@ -52,11 +52,26 @@ def test_reflexive_avoidance_under_way_counts_from_the_window_start():
 
 
 def _detour(t0: float, away_mps: float, seconds: float, following: bool = False) -> list:
-    n = round(seconds / 0.1)
-    return [
-        BehaviourStep(round(t0 + 0.1 * k, 1), "detour", following, 1.2, away_mps * 0.1 * (k + 1))
-        for k in range(n)
-    ]
+    """A walker going +x at 1.2 m/s with the giver on its left turns away from it (toward -y)
+    at `away_mps` sideways for `seconds`, logged at 10 Hz."""
+    steps = []
+    for k in range(round(seconds / 0.1)):
+        prior_vy = 0.0 if k == 0 else -away_mps
+        steps.append(
+            BehaviourStep(
+                round(t0 + 0.1 * k, 1),
+                "detour",
+                following,
+                1.2,
+                away_mps * 0.1 * (k + 1),
+                x=1.2 * 0.1 * k,
+                y=-away_mps * 0.1 * k,
+                prior_vx=1.2,
+                prior_vy=prior_vy,
+                away_left=-1.0,
+            )
+        )
+    return steps
 
 
 def test_a_decided_detour_is_avoiding_only_when_walked_visibly_away():
@@ -66,15 +81,16 @@ def test_a_decided_detour_is_avoiding_only_when_walked_visibly_away():
     assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.PASSED_BY
     rec.behaviour_trace = _detour(6.0, -0.3, 2.0)  # 0.6 m, but toward the giver
     assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.PASSED_BY
-    rec.behaviour_trace = _detour(6.0, 0.3, 2.0)  # 0.6 m away
-    assert detour_walked_since(rec, 5.0) == pytest.approx(0.6)
+    rec.behaviour_trace = _detour(6.0, 0.3, 2.0)  # 0.57 m away
+    assert detour_walked_since(rec, 5.0) == pytest.approx(0.57)
     assert ground_truth_reaction({0: rec}, 0, False, 5.0) is Reaction.AVOIDED
-    # Begun before the robot chose the person: a route already taken, not a change in view.
-    assert detour_walked_since(rec, 6.05) == 0.0
+    # Begun before the robot chose the person and walked on as a straight oblique line: no
+    # change of direction in the window.
+    assert detour_walked_since(rec, 6.05) == pytest.approx(0.0, abs=1e-9)
     assert ground_truth_reaction({0: rec}, 0, False, 6.05) is Reaction.PASSED_BY
     # A second detour begun in the window counts from its own start.
     rec.behaviour_trace += _detour(9.0, 0.2, 2.0)
-    assert detour_walked_since(rec, 6.05) == pytest.approx(0.4)
+    assert detour_walked_since(rec, 6.05) == pytest.approx(0.38)
 
 
 def test_a_partner_detour_takes_the_pair_along():

@@ -36,12 +36,10 @@ def test_success_ratios_stay_within_the_baseline_band(tmp_path):
             got = s["reactions"][reaction.value]
             assert rlo <= got <= rhi, f"{cond} {reaction.value}: {got}/{n}, band [{rlo}, {rhi}]"
         lines.append(f"{cond}: {s['received']}/{n} received ({s['success_ratio']:.2f})")
-    # The coder's agreement with the ground-truth decisions on this fixed batch may not fall
-    # more than 0.05 below the baseline's (the issue's target of 0.8 is not yet met: README).
+    # The coder's agreement with the ground-truth decisions on this fixed batch: Cohen's kappa
+    # of at least 0.8 (issue 5; the paper's human coders reached 0.869).
     kappa = summary["coder_kappa"]
-    assert kappa >= baseline["coder_kappa"] - 0.05, (
-        f"kappa {kappa:.3f} vs {baseline['coder_kappa']}"
-    )
+    assert kappa >= 0.8, f"kappa {kappa:.3f} (baseline {baseline['coder_kappa']:.3f})"
     lines.append(f"coder kappa {kappa:.3f} (baseline {baseline['coder_kappa']:.3f})")
     test = summary["success_test"]
     print("\n" + "\n".join(lines))

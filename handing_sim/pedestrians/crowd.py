@@ -364,7 +364,18 @@ class Crowd:
             else:
                 p.detour_walked = 0.0
             p.mind.record.behaviour_trace.append(
-                BehaviourStep(float(t), mode.value, following, float(np.hypot(*v)), p.detour_walked)
+                BehaviourStep(
+                    float(t),
+                    mode.value,
+                    following,
+                    float(np.hypot(*v)),
+                    p.detour_walked,
+                    float(p.xy[0]),
+                    float(p.xy[1]),
+                    float(p.vel[0]),
+                    float(p.vel[1]),
+                    -side,
+                )
             )
 
     def _preferred(self, p: _Person, intent: Intent, giver: GiverAppearance | None) -> np.ndarray:

@@ -59,6 +59,14 @@ class BehaviourStep:
     following: bool
     speed: float
     detour_m: float  # sideways distance walked away from the giver in this detour (- toward it)
+    # Where the person was at this step, the velocity they walked into it with, and which side
+    # of their walking direction is away from the giver (+1 left, -1 right): what a shift of
+    # the walking line is measured from.
+    x: float = 0.0
+    y: float = 0.0
+    prior_vx: float = 0.0
+    prior_vy: float = 0.0
+    away_left: float = 0.0
 
 
 @dataclass
