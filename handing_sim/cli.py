@@ -336,7 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("calibrate", help="fit the calibrated pedestrian parameters to Table 1")
     scenario_arg(p)
-    p.add_argument("--evaluations", type=_positive, default=32, metavar="E")
+    p.add_argument("--evaluations", type=_positive, default=40, metavar="E")
     p.add_argument("--trials-per-strategy", type=_positive, default=40, metavar="N")
     p.add_argument(
         "--sampler",
