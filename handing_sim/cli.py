@@ -249,12 +249,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def scenario_arg(p: argparse.ArgumentParser) -> None:
+    def scenario_arg(p: argparse.ArgumentParser, default: str = "field_experiment") -> None:
         p.add_argument(
             "--scenario",
             metavar="PATH",
             default=None,
-            help="scenario TOML (default: the shipped field_experiment.toml)",
+            help=f"scenario TOML (default: the shipped {default}.toml)",
         )
 
     p = sub.add_parser("experiment", help="run the field experiment (both conditions)")
@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("givers", help="simulate the four human-giver strategies (Table 1)")
-    scenario_arg(p)
+    scenario_arg(p, "giver_study")
     p.add_argument("--trials-per-strategy", type=_positive, default=100, metavar="N")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=_positive, default=2)
@@ -335,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_givers)
 
     p = sub.add_parser("calibrate", help="fit the calibrated pedestrian parameters to Table 1")
-    scenario_arg(p)
+    scenario_arg(p, "giver_study")
     p.add_argument("--evaluations", type=_positive, default=40, metavar="E")
     p.add_argument("--trials-per-strategy", type=_positive, default=40, metavar="N")
     p.add_argument(

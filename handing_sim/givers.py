@@ -126,7 +126,10 @@ def table1_check(summary: dict[str, Any]) -> list[Reproduction]:
 
 
 def format_givers(summary: dict[str, Any]) -> str:
-    lines = [f"{'strategy':34}{'simulated':>24}{'observed (Table 1)':>26}"]
+    lines = [
+        f"{'strategy':34}{'simulated':>24}{'observed (Table 1)':>26}  observed inside the "
+        "simulated ratio's 95% band at the observed N"
+    ]
     for strategy, s in summary.items():
         sim = (
             f"{s['received']}/{s['trials']} {s['success_ratio']:.0%} "
@@ -139,7 +142,9 @@ def format_givers(summary: dict[str, Any]) -> str:
             f"{o['received']}/{o['trials']} {o['success_ratio']:.0%} "
             f"[{o['ci95'][0]:.0%},{o['ci95'][1]:.0%}]"
         )
-        lines.append(f"{strategy:34}{sim:>24}{obs:>26}")
+        band = o.get("band95_at_simulated")
+        verdict = "n/a" if band is None else f"{'yes' if o['reproduced'] else 'no'} {band}"
+        lines.append(f"{strategy:34}{sim:>24}{obs:>26}  {verdict}")
     return "\n".join(lines)
 
 

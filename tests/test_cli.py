@@ -1,5 +1,6 @@
 """The command line: help for every command, and user errors as exit 2 with one line."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from handing_sim.cli import build_parser, main
+from handing_sim.givers import STRATEGIES, observed_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,3 +81,27 @@ def test_unknown_condition_exits_2(tmp_path):
 def test_report_on_an_empty_folder_exits_2(tmp_path):
     proc = run_cli("report", str(tmp_path))
     assert proc.returncode == 2 and "trials.jsonl" in proc.stderr
+
+
+def test_givers_writes_the_table1_comparison(tmp_path):
+    out = tmp_path / "givers"
+    r = run_cli("givers", "--trials-per-strategy", "2", "--seed", "3", "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    data = json.loads((out / "givers.json").read_text())
+    assert set(data) >= set(STRATEGIES)
+    for strategy in STRATEGIES:
+        s = data[strategy]
+        assert s["trials"] + s["no_target"] + s["failed"] == 2
+        assert 0 <= s["received"] <= s["trials"]
+        assert sum(s["reactions"].values()) == s["trials"]
+        obs = s["observed"]
+        assert (obs["received"], obs["trials"]) == (
+            observed_table()[strategy].received,
+            observed_table()[strategy].trials,
+        )
+        if s["trials"]:
+            lo, hi = obs["band95_at_simulated"]
+            assert 0 <= lo <= hi <= obs["trials"]
+            assert obs["reproduced"] == (lo <= obs["received"] <= hi)
+        assert strategy in r.stdout
+    assert (out / "givers.png").stat().st_size > 0
