@@ -31,6 +31,15 @@ _REACHING_MODES = frozenset({"reach_walk", "stop_take", "turn_back"})
 AVOID_HELD = 1.0  # s
 
 
+# Samples are logged at 10 Hz while a mode lasts; a longer gap means the run ended and a new one
+# began (the person walked on in between, or the robot left the deflection range).
+_RUN_GAP = 0.15  # s
+
+
+def _new_run(prev_t: float | None, t: float) -> bool:
+    return prev_t is None or t - prev_t > _RUN_GAP
+
+
 # What counts as deciding to avoid: a planned detour of at least two thirds of a shoulder width
 # (~0.40 m for Japanese men, AIST anthropometric data). A smaller one is a nudge that ordinary
 # collision avoidance makes anyway: the person is passing by, not avoiding the giver.
@@ -125,7 +134,7 @@ def _stood(steps: list[BehaviourStep], modes: frozenset[str]) -> bool:
         if not still:
             run_start = None
         else:
-            if run_start is None or last is None or b.t - last > 0.15:
+            if run_start is None or _new_run(last, b.t):
                 run_start = b.t
             if b.t - run_start >= STOP_DWELL - 1e-9:
                 return True
@@ -146,7 +155,7 @@ def detour_walked_since(rec: PersonRecord, t_start: float) -> float:
         if b.mode != "detour":
             prev_t, ref = None, None
             continue
-        if prev_t is None or b.t - prev_t > 0.15:  # a new detour run
+        if _new_run(prev_t, b.t):
             ref = None
         prev_t = b.t
         if b.t < t_start - 1e-9:
@@ -168,7 +177,7 @@ def deflection_since(rec: PersonRecord, t_start: float) -> float:
     t_start on, counted from the displacement already reached at t_start."""
     best, base, prev_t = 0.0, 0.0, None
     for t, d in rec.deflection_trace:
-        if prev_t is None or t - prev_t > 0.15:  # the robot came back into range: from 0
+        if _new_run(prev_t, t):  # the robot came back into range: from 0
             base = 0.0
         prev_t = t
         if t < t_start:

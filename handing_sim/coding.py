@@ -72,9 +72,13 @@ class Coding:
     turn_rad: float  # largest change of walking direction
 
 
+def _frame_dt(t: np.ndarray) -> float:
+    """The video's frame interval (s)."""
+    return float(np.median(np.diff(t))) if len(t) > 1 else 0.1
+
+
 def _speed(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
-    k = max(1, round(SPEED_WINDOW / dt))
+    k = max(1, round(SPEED_WINDOW / _frame_dt(t)))
     v = np.full(len(t), np.nan)
     if len(t) > k:
         d = np.linalg.norm(xy[k:] - xy[:-k], axis=1) / (t[k:] - t[:-k])
@@ -137,8 +141,7 @@ def code(obs: Observation) -> Coding:
     avoid_shift = float(lat.max(initial=0.0))
     i_peak = int(np.argmax(lat)) if len(lat) else 0
     return_shift = float(lat[i_peak] - lat[i_peak:].min(initial=lat[i_peak])) if len(lat) else 0.0
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
-    lag = max(1, round(TURN_WINDOW / dt))
+    lag = max(1, round(TURN_WINDOW / _frame_dt(t)))
     path = xy[:end]
     steps = path[lag:] - path[:-lag] if len(path) > lag else np.empty((0, 2))
     moving = np.linalg.norm(steps, axis=1) >= TURN_MIN_STEP

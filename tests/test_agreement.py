@@ -27,7 +27,12 @@ def _record(pid: int = 0, partner: int | None = None) -> PersonRecord:
 
 
 def _steps(mode: str, t0: float, t1: float, speed: float) -> list[BehaviourStep]:
-    return [BehaviourStep(t, mode, False, speed, 0.0) for t in np.arange(t0, t1, 0.1)]
+    return [_step(t, mode, speed) for t in np.arange(t0, t1, 0.1)]
+
+
+def _step(t: float, mode: str, speed: float, following: bool = False) -> BehaviourStep:
+    """A step whose position does not matter (no detour is read from it)."""
+    return BehaviourStep(t, mode, following, speed, 0.0, 0.0, speed, 0.0, 1.0)
 
 
 def test_nothing_decided_is_passing_by():
@@ -63,7 +68,6 @@ def _detour(t0: float, away_mps: float, seconds: float, following: bool = False)
                 "detour",
                 following,
                 1.2,
-                away_mps * 0.1 * (k + 1),
                 x=1.2 * 0.1 * k,
                 y=-away_mps * 0.1 * k,
                 prior_vx=1.2,
@@ -139,7 +143,7 @@ def test_a_reach_that_overshot_and_turned_round_is_turning_back():
     assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.TURNED_BACK
     # A partner's turn copied by the pair is not this person's.
     rec.behaviour_trace = _steps("reach_walk", 6.0, 8.0, 0.9) + [
-        BehaviourStep(8.0 + 0.1 * k, "turn_back", True, 0.5, 0.0) for k in range(15)
+        _step(8.0 + 0.1 * k, "turn_back", 0.5, following=True) for k in range(15)
     ]
     assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.KEPT_WALKING
 

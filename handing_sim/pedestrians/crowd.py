@@ -50,7 +50,6 @@ class _Person:
     partner: int | None = None
     vel_history: deque = field(default_factory=lambda: deque(maxlen=8))
     deflection: float = 0.0  # m, running sideways displacement by avoidance of the giver
-    detour_walked: float = 0.0  # m, signed sideways distance walked in the current detour
 
 
 @dataclass
@@ -295,7 +294,7 @@ class Crowd:
         vel = np.array([p.vel for p in people])
         new = self._loco.step(agents, xy, vel, pref)
         self._log_deflection(t, people, agents, xy, vel, pref, new, robot_xy, dt)
-        self._log_behaviour(t, people, intents, new, dt)
+        self._log_behaviour(t, people, intents, new)
         for p, v, i in zip(people, new, intents, strict=True):
             p.vel = v.astype(float)
             speed = float(np.hypot(v[0], v[1]))
@@ -320,7 +319,8 @@ class Crowd:
         """Ground truth only (never read by the model): integrate the sideways part of the
         velocity change the robot's presence caused (ORCA's answer with the robot minus its
         answer for the same moment without it), while the robot is within DEFLECTION_RANGE."""
-        d_robot = np.linalg.norm(xy - np.asarray(robot_xy)[None], axis=1)
+        robot = np.asarray(robot_xy)
+        d_robot = np.linalg.norm(xy - robot[None], axis=1)
         near = d_robot <= DEFLECTION_RANGE
         if not near.any():
             for p in people:
@@ -334,7 +334,7 @@ class Crowd:
                 continue
             normal = np.array([-pref[k][1], pref[k][0]]) / speed
             # Signed away from the robot: a push toward it is no avoidance of it.
-            to_robot = np.asarray(robot_xy) - xy[k]
+            to_robot = robot - xy[k]
             away = -1.0 if float(to_robot @ normal) > 0 else 1.0
             p.deflection += away * float((new[k] - alone[k]) @ normal) * dt
             rec = p.mind.record
@@ -343,10 +343,10 @@ class Crowd:
             rec.deflection_trace.append((float(t), shown))
 
     def _log_behaviour(
-        self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray, dt: float
+        self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
-        from a partner, the speed, and how far sideways a detour has taken them so far)."""
+        from a partner, the speed, and where they walk, from which a detour's shift is read)."""
         for p, intent, v in zip(people, intents, vel, strict=True):
             mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK and p.partner is not None and p.partner in self._people:
@@ -354,26 +354,18 @@ class Crowd:
                 mode, side = copied.mode, copied.side
                 following = mode is not Mode.WALK
             if mode is Mode.WALK:
-                p.detour_walked = 0.0
                 continue
-            if mode is Mode.DETOUR:
-                to_goal = p.goal - p.xy
-                u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
-                # side +1: the giver passes on my left, so away from it is to my right.
-                p.detour_walked -= side * float(v[1] * u[0] - v[0] * u[1]) * dt
-            else:
-                p.detour_walked = 0.0
             p.mind.record.behaviour_trace.append(
                 BehaviourStep(
                     float(t),
                     mode.value,
                     following,
                     float(np.hypot(*v)),
-                    p.detour_walked,
                     float(p.xy[0]),
                     float(p.xy[1]),
                     float(p.vel[0]),
                     float(p.vel[1]),
+                    # side +1: the giver passes on my left, so away from it is to my right.
                     -side,
                 )
             )

@@ -58,15 +58,14 @@ class BehaviourStep:
     mode: str  # behaviour.Mode value
     following: bool
     speed: float
-    detour_m: float  # sideways distance walked away from the giver in this detour (- toward it)
     # Where the person was at this step, the velocity they walked into it with, and which side
     # of their walking direction is away from the giver (+1 left, -1 right): what a shift of
     # the walking line is measured from.
-    x: float = 0.0
-    y: float = 0.0
-    prior_vx: float = 0.0
-    prior_vy: float = 0.0
-    away_left: float = 0.0
+    x: float
+    y: float
+    prior_vx: float
+    prior_vy: float
+    away_left: float
 
 
 @dataclass
@@ -97,10 +96,9 @@ class PersonRecord:
     # (t, running deflection away from the giver, floored at 0) at each 10 Hz step it was
     # tracked, for windowed reading.
     deflection_trace: list[tuple[float, float]] = field(default_factory=list)
-    # How each decision was carried out: at each 10 Hz step in a mode other than walking on,
-    # (t, mode, following, speed m/s, sideways distance walked away from the giver in this
-    # detour m), where
-    # `following` means the mode is the partner's, copied by the pair's follow mechanism.
+    # How each decision was carried out: a BehaviourStep at each 10 Hz step in a mode other
+    # than walking on, where `following` means the mode is the partner's, copied by the pair's
+    # follow mechanism.
     behaviour_trace: list[BehaviourStep] = field(default_factory=list)
 
     @property
