@@ -3,30 +3,84 @@ duration (ratio measured in one run; goal <= 1.5x), and the paper-size experimen
 trials) in wall seconds with 1 and 2 workers.
 
     python benchmarks/trial.py [--trials 4] [--skip-experiment]
-"""
+
+Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
+mj_step inside the trial, and everything else (crowd, tracker, controller, recording, coder).
+The floor is mj_step alone on a fresh world of the same scenario for the robot's simulated
+time. Two ratios: the whole trial over the floor (the warm-up counts as cost, not as simulated
+time), and the part after the warm-up over the floor."""
 
 from __future__ import annotations
 
 import argparse
+import runpy
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import mujoco
 
 from handing_sim import scenario
+from handing_sim import trial as trial_module
 from handing_sim.experiment import run_experiment
+from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.tracker import PeopleTracker
 from handing_sim.trial import run_trial
 from handing_sim.world import World
 
+# The floor of the sibling benchmark, loaded by path (benchmarks/ is not a package).
+physics_floor = runpy.run_path(str(Path(__file__).with_name("physics.py")))["measure"]
 
-def bare_physics(seconds: float, loaded: scenario.LoadedScenario) -> float:
+_MJ_STEP = mujoco.mj_step  # unwrapped, for the floor
+
+
+def bare_physics(seconds: float, loaded: scenario.LoadedScenario, repeats: int = 3) -> float:
+    """mj_step alone for `seconds` of simulated time: the fastest of `repeats` runs, since on
+    a shared machine the slower runs measure the neighbours."""
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
     steps = round(seconds / world.dt)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(world.model, world.data)
-    return time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(repeats):
+        world.reset()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _MJ_STEP(world.model, world.data)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+class _Stopwatches:
+    """Wall time spent inside wrapped callables, split into the warm-up and the rest."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[tuple[str, bool], float] = {}
+        self.warming = False
+
+    def wrap(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                key = (name, self.warming)
+                self.seconds[key] = self.seconds.get(key, 0.0) + time.perf_counter() - t0
+
+        return timed
+
+    def get(self, name: str, warming: bool = False) -> float:
+        return self.seconds.get((name, warming), 0.0)
+
+
+# What the wall time after the warm-up is spent on, besides mj_step (names for the printout).
+_PARTS = {
+    "pedestrian model (10 Hz)": (Crowd, "step"),
+    "moving MuJoCo's pedestrians": (Crowd, "sync_world"),
+    "tracker": (PeopleTracker, "observe"),
+    "tracker frames": (PeopleTracker, "frame"),
+    "coder and record": (trial_module.TrialSession, "finish"),
+}
 
 
 def main() -> None:
@@ -36,18 +90,69 @@ def main() -> None:
     args = parser.parse_args()
     loaded = scenario.load()
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
-    for k in range(args.trials):
-        for cond in ("proposed", "frontal"):
-            t0 = time.perf_counter()
-            record, _ = run_trial(loaded.scenario, cond, k, 1, world=world)
-            wall = time.perf_counter() - t0
-            sim = record["robot_time_s"]
-            floor = bare_physics(sim, loaded)
-            print(
-                f"{cond:9} trial {k}: {sim:6.1f} s simulated (+{loaded.scenario.trial.warmup_s}"
-                f" s crowd-only warm-up), wall {wall:6.2f} s, bare physics {floor:6.2f} s, "
-                f"ratio {wall / floor:5.2f}x, {sim / wall:5.1f} sim s per wall s"
-            )
+    watch = _Stopwatches()
+    originals = {name: getattr(owner, attr) for name, (owner, attr) in _PARTS.items()}
+    warm_up = trial_module.TrialSession.warm_up
+
+    def warming(session: trial_module.TrialSession) -> None:
+        watch.warming = True
+        try:
+            warm_up(session)
+        finally:
+            watch.warming = False
+
+    mujoco.mj_step = watch.wrap("mj_step", _MJ_STEP)
+    trial_module.TrialSession.warm_up = watch.wrap("warm-up", warming)
+    for name, (owner, attr) in _PARTS.items():
+        setattr(owner, attr, watch.wrap(name, originals[name]))
+    totals = {"sim": 0.0, "wall": 0.0, "floor": 0.0}
+    try:
+        for k in range(args.trials):
+            for cond in ("proposed", "frontal"):
+                before = dict(watch.seconds)
+                t0 = time.perf_counter()
+                record, _ = run_trial(loaded.scenario, cond, k, 1, world=world)
+                wall = time.perf_counter() - t0
+                warm = watch.get("warm-up", False) - before.get(("warm-up", False), 0.0)
+                phys = watch.get("mj_step") - before.get(("mj_step", False), 0.0)
+                sim = record["robot_time_s"]
+                floor = bare_physics(sim, loaded)
+                for key, value in zip(totals, (sim, wall, floor), strict=True):
+                    totals[key] += value
+                print(
+                    f"{cond:9} trial {k}: {sim:5.1f} s simulated (+{loaded.scenario.trial.warmup_s}"
+                    f" s crowd-only warm-up); wall {wall:5.2f} s = warm-up {warm:4.2f} + mj_step "
+                    f"{phys:4.2f} + rest {wall - warm - phys:4.2f}; floor {floor:4.2f} s; ratio "
+                    f"{wall / floor:4.2f}x whole, {(wall - warm) / floor:4.2f}x after warm-up; "
+                    f"{sim / wall:4.1f} sim s per wall s"
+                )
+    finally:
+        mujoco.mj_step = _MJ_STEP
+        trial_module.TrialSession.warm_up = warm_up
+        for name, (owner, attr) in _PARTS.items():
+            setattr(owner, attr, originals[name])
+    wall, floor, warm = totals["wall"], totals["floor"], watch.get("warm-up")
+    phys = watch.get("mj_step")
+    hall_us, _ = physics_floor(10000, loaded.scenario.trial.pedestrian_slots)
+    hall = hall_us * 1e-6 * totals["sim"] / world.dt
+    print(
+        f"all {2 * args.trials} trials: {totals['sim']:.1f} s simulated in {wall:.2f} s wall "
+        f"({totals['sim'] / wall:.1f} sim s per wall s). Wall time over physics (goal 1.5x): "
+        f"{wall / phys:.2f}x over the trial's own mj_step ({phys:.2f} s), "
+        f"{wall / hall:.2f}x over benchmarks/physics.py's hall ({hall_us:.1f} us per step, "
+        f"{hall:.2f} s), {wall / floor:.2f}x over an empty hall ({floor:.2f} s); "
+        f"after the warm-up: {(wall - warm) / phys:.2f}x, {(wall - warm) / hall:.2f}x, "
+        f"{(wall - warm) / floor:.2f}x"
+    )
+    print(f"  {'warm-up (crowd only)':30} {warm:6.2f} s  {warm / wall:4.0%}")
+    shown = watch.get("mj_step")
+    print(f"  {'mj_step':30} {shown:6.2f} s  {shown / wall:4.0%}")
+    for name in _PARTS:
+        part = watch.get(name)
+        shown += part
+        print(f"  {name:30} {part:6.2f} s  {part / wall:4.0%}")
+    rest = wall - warm - shown
+    print(f"  {'controller, actuators, loop':30} {rest:6.2f} s  {rest / wall:4.0%}")
     if args.skip_experiment:
         return
     for workers in (1, 2):

@@ -39,6 +39,12 @@ CONTROL_DT = 0.1  # s: the paper's 10 Hz control loop (MODEL.md section 2)
 # is about a quarter of walking speed, the speed at which a bump becomes a push.
 SAFE_CONTACT_SPEED = 0.3  # m/s
 BYSTANDER_RANGE = 3.0  # m: non-targets this close to the robot count as bystanders
+# Bounds on what can change within one control step, for deciding who needs watching at every
+# physics step: the base's acceleration (the wheels' force limits give the 40 kg base at most
+# 7.7 m/s^2; contacts with people only happen to people being watched), and a slack for float
+# error and the one-step lag of MuJoCo's positions.
+ROBOT_ACCEL_BOUND = 20.0  # m/s^2
+CONTACT_SLACK = 0.05  # m
 
 
 @dataclass
@@ -241,18 +247,7 @@ class TrialSession:
         if len(ids):
             dist = float(np.linalg.norm(xy - robot_pose[:2], axis=1).min())
             self.min_dist = min(self.min_dist, dist)
-        for k in range(self.n_sub):
-            ts = t + (k + 1) * world.dt
-            world.step(1)
-            crowd.sync_world(world, ts)
-            if self.tracker.due(ts):
-                ids_k, xy_k, _, h_k, _ = crowd.ground_truth()
-                self.tracker.observe(ts, ids_k, xy_k, h_k)
-            slot = self.monitor.update(world, ts)
-            if slot is not None and self.handover_t is None:
-                self.handover_t = ts
-                self.handover_person = crowd.person_at_slot(slot)
-                crowd.on_handover(slot, ts)
+        self._advance(t)
         touching = set(world.robot_pedestrian_contacts())
         speed = float(abs(world.robot_twist()[0]))
         for slot in touching - self._touching:
@@ -260,6 +255,56 @@ class TrialSession:
         self._touching = touching
         self.step_index += 1
         self.t = self.step_index * CONTROL_DT
+
+    def _advance(self, t: float) -> None:
+        """The 20 physics steps of one control step, with the tracker's frames and the handover
+        rule. Only the people who could touch the robot or reach the flyer in these 100 ms (and
+        any hand in motion) are moved and watched at every step; when there are none, MuJoCo
+        runs the steps alone and everyone is placed once at the end, where nobody could have
+        touched anything in between (World.robot_reach), so the physics is the same."""
+        world, crowd, n = self.world, self.crowd, self.n_sub
+        plan = world.actuators.plan(n, world.dt)
+        times = [t + (k + 1) * world.dt for k in range(n)]
+        rows = None
+        if world.robot_within_tilt_bound():
+            speed = float(np.hypot(*world.robot_velocity()))
+            horizon = n * world.dt
+            radius = (
+                world.robot_reach
+                + speed * horizon
+                + 0.5 * ROBOT_ACCEL_BOUND * horizon**2
+                + CONTACT_SLACK
+            )
+            rows = crowd.physics_rows(
+                world,
+                world.robot_pose(),
+                radius,
+                world.pedestrian_radius,
+                self.monitor.radius_m,
+                horizon,
+            )
+        if rows is not None and len(rows) == 0:
+            world.step(n, plan, flyer=False)
+            for ts in times:
+                self._observe(ts)
+            crowd.sync_world(world, times[-1])
+            self.monitor.reset()  # nobody's hand came near the flyer
+        else:
+            for k, ts in enumerate(times):
+                world.step(1, plan[k : k + 1], flyer=False)
+                crowd.sync_world(world, ts, rows if k < n - 1 else None)
+                self._observe(ts)
+                slot = self.monitor.update(world, ts)
+                if slot is not None and self.handover_t is None:
+                    self.handover_t = ts
+                    self.handover_person = crowd.person_at_slot(slot)
+                    crowd.on_handover(slot, ts)
+        world.place_flyer()
+
+    def _observe(self, ts: float) -> None:
+        if self.tracker.due(ts):
+            ids, xy, _, heights, _ = self.crowd.ground_truth(ts)
+            self.tracker.observe(ts, ids, xy, heights)
 
     # -- the record -------------------------------------------------------------------------
     def finish(self, timeline: dict[str, Any], target_track: int | None) -> dict[str, Any]:

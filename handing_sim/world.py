@@ -25,6 +25,7 @@ from handing_sim.robot.actuators import Actuators
 from handing_sim.robot.arm import ARM_JOINTS
 from handing_sim.robot.base import BaseLimits
 
+ROBOT_TILT_BOUND = math.radians(8.0)  # rad: robot_reach holds up to this tilt from upright
 POOL_LIMIT = 200  # pedestrian bodies a World can hold; the hall at its busiest held about 30
 WALL_THICKNESS = 0.2  # m; walls are built outside the inner floor, which stays exactly L x W
 PED_TORSO_RADIUS = 0.20  # m: half the shoulder width of an adult (about 0.4 m)
@@ -289,6 +290,69 @@ class World:
         self._key_home = m.key("home").id
         self._flyer_holder: int | None = None
         self._q_holder, self._q_flyer, self._offset = np.zeros(4), np.zeros(4), np.zeros(3)
+        self.robot_reach = self._robot_reach_bound()
+
+    def _robot_reach_bound(self) -> float:
+        """An upper bound (m) on the horizontal distance from the robot's root to any point of a
+        colliding robot geom, for every joint angle and a body tilted up to ROBOT_TILT_BOUND:
+        anything farther from the root than this cannot touch the robot.
+
+        Walking down the kinematic tree: a body fixed to the root has an exact position; below
+        a hinge its orientation is free, so it lies within a sphere around the hinged body's
+        origin whose radius grows by every offset further down (and by twice a hinge's offset
+        from its body's origin, the most a rotation about it moves that origin)."""
+        m = self.model
+        centre = np.zeros((m.nbody, 3))  # in the root body's frame
+        radius = np.zeros(m.nbody)
+        quat = np.tile([1.0, 0.0, 0.0, 0.0], (m.nbody, 1))
+        fixed = np.zeros(m.nbody, dtype=bool)
+        fixed[self._root_body] = True
+        for b in range(self._root_body + 1, m.nbody):  # MuJoCo orders bodies parents first
+            if m.body_rootid[b] != self._root_body:
+                continue
+            parent = m.body_parentid[b]
+            joints = range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
+            if any(m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in joints):
+                raise AssetError(
+                    f"{self.scene_path}: robot body {m.body(b).name!r} moves on a joint other "
+                    "than a hinge; the reach bound covers hinges only"
+                )
+            swing = sum(2.0 * float(np.linalg.norm(m.jnt_pos[j])) for j in joints)
+            if fixed[parent]:
+                offset = np.zeros(3)
+                mujoco.mju_rotVecQuat(offset, m.body_pos[b], quat[parent])
+                centre[b] = centre[parent] + offset
+                mujoco.mju_mulQuat(quat[b], quat[parent], m.body_quat[b])
+                radius[b] = swing
+                fixed[b] = not joints
+            else:
+                centre[b] = centre[parent]
+                radius[b] = radius[parent] + float(np.linalg.norm(m.body_pos[b])) + swing
+        reach = 0.0
+        sin_tilt = math.sin(ROBOT_TILT_BOUND)
+        for g in np.flatnonzero(self._geom_is_robot):
+            if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+                continue
+            b = m.geom_bodyid[g]
+            if fixed[b]:
+                offset = np.zeros(3)
+                mujoco.mju_rotVecQuat(offset, m.geom_pos[g], quat[b])
+                c, r = centre[b] + offset, 0.0
+            else:
+                c, r = centre[b], radius[b] + float(np.linalg.norm(m.geom_pos[g]))
+            r += float(m.geom_rbound[g] + m.geom_margin[g])
+            reach = max(reach, math.hypot(c[0], c[1]) + abs(c[2]) * sin_tilt + r)
+        return reach
+
+    def robot_within_tilt_bound(self) -> bool:
+        """Whether the robot stands within ROBOT_TILT_BOUND of upright (where `robot_reach`
+        holds), with margin for a step's further tilt."""
+        return bool(self.robot_up()[2] >= math.cos(0.5 * ROBOT_TILT_BOUND))
+
+    @property
+    def pedestrian_radius(self) -> float:
+        """Horizontal extent (m) of a pedestrian's colliding body from its centre line."""
+        return max(PED_TORSO_RADIUS, PED_HEAD_RADIUS)
 
     def configure_robot(
         self,
@@ -327,22 +391,35 @@ class World:
         self._place_flyer()
         self._warnings = int(self._warn_count.sum())
 
-    def step(self, n: int = 1) -> None:
-        """Advance `n` physics steps (actuators, flyer, mj_step each). Raises PhysicsError on a
-        NaN in qpos/qvel or a new MuJoCo warning."""
+    def step(self, n: int = 1, plan: np.ndarray | None = None, flyer: bool = True) -> None:
+        """Advance `n` physics steps with the actuators' setpoints `plan` (n rows, see
+        `Actuators.plan`; None: the actuators plan them now). Runs of equal rows go to mj_step in
+        one call, so a step costs no Python unless a setpoint changes. `flyer`: move the (visual,
+        non-colliding) flyer to its holder afterwards. Raises PhysicsError on a NaN in qpos/qvel
+        or a new MuJoCo warning."""
         m, d = self.model, self.data
-        warn, update, dt = self._warn_count, self.actuators.update, self.dt
-        for _ in range(n):
-            update(dt)
+        if plan is None:
+            plan = self.actuators.plan(n, self.dt)
+        ids = self.actuators.plan_ids
+        ctrl = d.ctrl
+        k = 0
+        while k < n:
+            row = plan[k]
+            run = 1
+            while k + run < n and (plan[k + run] == row).all():
+                run += 1
+            ctrl[ids] = row
+            mujoco.mj_step(m, d, run)
+            k += run
+        count = int(self._warn_count.sum())
+        if count != self._warnings:
+            self._warnings = count
+            raise PhysicsError(f"t = {d.time:.3f} s: MuJoCo warning {self._warning_name()}")
+        # A sum is NaN (or inf) exactly when some element is non-finite or the state blew up.
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
+            raise PhysicsError(f"t = {d.time:.3f} s: NaN in the state")
+        if flyer:
             self._place_flyer()
-            mujoco.mj_step(m, d)
-            count = int(warn.sum())
-            if count != self._warnings:
-                self._warnings = count
-                raise PhysicsError(f"t = {d.time:.3f} s: MuJoCo warning {self._warning_name()}")
-            # A sum is NaN (or inf) exactly when some element is non-finite or the state blew up.
-            if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
-                raise PhysicsError(f"t = {d.time:.3f} s: NaN in the state")
 
     def _warning_name(self) -> str:
         numbers = self.data.warning.number
@@ -465,6 +542,10 @@ class World:
         mujoco.mju_rotVecQuat(offset, FLYER_OFFSET, q_holder)
         mujoco.mju_mulQuat(q_flyer, q_holder, FLYER_QUAT)
         return pos + offset, q_flyer
+
+    def place_flyer(self) -> None:
+        """Move the flyer (visual only, it collides with nothing) to its holder now."""
+        self._place_flyer()
 
     def _place_flyer(self) -> None:
         pos, quat = self._flyer_pose()

@@ -67,6 +67,7 @@ class _Pack:
     hand_ids: np.ndarray
     at_rest: np.ndarray  # (n,) bool, the hand hangs at its rest point
     hands: np.ndarray  # (n, 3) m, the hands as last synced
+    shoulder_half: np.ndarray  # (n,) m, horizontal offset of the hanging hand
 
 
 class Crowd:
@@ -492,6 +493,7 @@ class Crowd:
                 hand_ids,
                 np.array([p.hand_at_rest for p in people], dtype=bool),
                 np.array([p.hand for p in people]).reshape(-1, 3),
+                np.array(half),
             )
         return self._pack
 
@@ -503,8 +505,41 @@ class Crowd:
                 p.hand = hand.copy()
         self._pack = None
 
-    def sync_world(self, world: Any, t: float) -> None:
-        """Move the MuJoCo pedestrians to time `t` (call every physics step)."""
+    def physics_rows(
+        self,
+        world: Any,
+        centre: np.ndarray,
+        radius: float,
+        body_radius: float,
+        hand_slack: float,
+        horizon: float,
+    ) -> np.ndarray:
+        """Which people `sync_world` must move at every physics step of the next `horizon` s
+        (indices for its `rows`): everyone whose body (`body_radius` around its centre line) or
+        hanging hand (`hand_slack` around it) could come within `radius` of the floor point
+        `centre` (the robot's reach, its own motion included), and every hand that reaches or
+        is on its way back.
+        Everyone else moves along a straight line that nothing touches, so placing them once at
+        the end of the interval changes no physics. Everyone, when someone who has just left
+        may still stand within reach."""
+        centre = np.asarray(centre, dtype=float)[:2]
+        for slot in self._deactivate:  # still standing where they were last placed
+            body = world.pedestrian_pose(slot)[:2] - centre
+            hand = world.ped_hand_position(slot)[:2] - centre
+            if min(math.hypot(*body) - body_radius, math.hypot(*hand) - hand_slack) <= radius:
+                return np.arange(len(self._people))
+        if not self._people:
+            return np.empty(0, dtype=int)
+        pk = self._packed(world)
+        travel = np.hypot(pk.vel[:, 0], pk.vel[:, 1]) * horizon
+        gap = np.hypot(pk.xy[:, 0] - centre[0], pk.xy[:, 1] - centre[1]) - travel
+        reach = np.maximum(body_radius, pk.shoulder_half + hand_slack)
+        active = (pk.reach & (world.flyer_holder() is None)) | ~pk.at_rest
+        return np.flatnonzero((gap <= radius + reach) | active)
+
+    def sync_world(self, world: Any, t: float, rows: np.ndarray | None = None) -> None:
+        """Move the MuJoCo pedestrians to time `t` (at every physics step): everyone, or only
+        `rows` (from `physics_rows`); the robot contacts are read only when someone moved."""
         for slot in self._deactivate:
             world.deactivate_pedestrian(slot)
         self._deactivate = []
@@ -516,19 +551,26 @@ class Crowd:
         if not self._people:
             self._contacts(world, t)
             return
+        if rows is not None and len(rows) == 0:
+            self._touching = set()
+            return
         pk = self._packed(world)
+        sel = slice(None) if rows is None else rows
         h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
-        xy = pk.xy + pk.vel * h
-        hands = np.empty((len(pk.people), 3))
-        hands[:, :2] = xy + pk.rest
-        hands[:, 2] = pk.wrist
-        reaching = pk.reach & (world.flyer_holder() is None)
+        xy = pk.xy[sel] + pk.vel[sel] * h
+        hands = np.empty((len(xy), 3))
+        hands[:, :2] = xy + pk.rest[sel]
+        hands[:, 2] = pk.wrist[sel]
+        reaching = pk.reach[sel] & (world.flyer_holder() is None)
+        at_rest = pk.at_rest[sel]
+        index = np.arange(len(pk.people))[sel]
         onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
-        for k in np.flatnonzero(reaching | ~pk.at_rest):
-            p, q = pk.people[k], xy[k]
-            if reaching[k]:
+        for j in np.flatnonzero(reaching | ~at_rest):
+            k = int(index[j])
+            p, q = pk.people[k], xy[j]
+            if reaching[j]:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
                 flyer = np.asarray(world.hand_position(), dtype=float)
                 shoulder = self._shoulder(p, q, flyer[:2])
@@ -544,12 +586,12 @@ class Crowd:
             hand = step_hand(
                 pk.hands[k], shoulder, target, self.params.hand.speed.value, p.body.arm_length, dt
             )
-            at_rest = not reaching[k] and float(np.linalg.norm(hand - target)) < 0.01
-            p.hand_at_rest = at_rest
-            pk.at_rest[k] = at_rest
-            hands[k] = hand
-        pk.hands = hands
-        world.place_pedestrians(pk.body_ids, pk.hand_ids, xy, pk.quat, hands)
+            rest_now = not reaching[j] and float(np.linalg.norm(hand - target)) < 0.01
+            p.hand_at_rest = rest_now
+            pk.at_rest[k] = rest_now
+            hands[j] = hand
+        pk.hands[sel] = hands
+        world.place_pedestrians(pk.body_ids[sel], pk.hand_ids[sel], xy, pk.quat[sel], hands)
         self._contacts(world, t)
 
     def _contacts(self, world: Any, t: float) -> None:
@@ -564,11 +606,15 @@ class Crowd:
         self._touching = touching
 
     # -- queries --------------------------------------------------------------------------
-    def ground_truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(person_ids, xy (n,2), vel (n,2), heights, slots) of the people in the hall now."""
+    def ground_truth(
+        self, t: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(person_ids, xy (n,2), vel (n,2), heights, slots) of the people in the hall at time
+        `t` within the current 10 Hz step (default: the last `sync_world`)."""
         people = list(self._people.values())
         n = len(people)
-        t = self._t_sync if self._t_sync is not None else 0.0
+        if t is None:
+            t = self._t_sync if self._t_sync is not None else 0.0
         return (
             np.array([p.pid for p in people], dtype=np.int64),
             self._display_xy(t).reshape(n, 2),

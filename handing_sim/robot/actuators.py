@@ -56,7 +56,8 @@ class Actuators:
             slice(lo, lo + len(servo_ids)) if contiguous else servo_ids
         )
         self._servo_speed = np.concatenate([self._head_step, self._arm_step])
-        self._wheels = int(self._wheel_ids[0]), int(self._wheel_ids[1])
+        # The ctrl columns `plan` fills: the two wheels, then the head and arm servos.
+        self.plan_ids = np.concatenate([self._wheel_ids, servo_ids])
         self._servo_target = np.zeros(len(servo_ids))
         self._n_head = len(self._head_ids)
         self.reset()
@@ -100,17 +101,34 @@ class Actuators:
     def update(self, dt: float) -> None:
         """One physics step: wheel speeds from the base ramp; servo setpoints one speed-limited
         step closer to their targets."""
+        row = self.plan(1, dt)[0]
+        self._world.data.ctrl[self.plan_ids] = row
+
+    def plan(self, n: int, dt: float) -> np.ndarray:
+        """The ctrl setpoints (n, len(plan_ids)) of the next `n` physics steps of `dt` s, one
+        row per step, in `plan_ids` order (wheels, head, arm). Advances the base ramp by n steps;
+        the servo setpoints are the current ctrl values, moved on by the same float operations
+        that `update` applies once per step, so stepping with the rows equals calling `update`
+        before every step, bit for bit. Rows stop changing once every channel is at its target,
+        which lets the world hand runs of equal rows to mj_step in one call."""
+        rows = np.empty((n, len(self.plan_ids)))
         ctrl = self._world.data.ctrl
-        left, right = self.base.update(dt)
-        ctrl[self._wheels[0]] = left
-        ctrl[self._wheels[1]] = right
         target = self._servo_target
         target[: self._n_head] = self.head_target
         target[self._n_head :] = self.arm_target
-        current = ctrl[self._servos]
+        current = ctrl[self._servos].copy()
         limit = self._servo_speed * dt
-        delta = np.minimum(np.maximum(target - current, -limit), limit)
-        ctrl[self._servos] = current + delta
+        base, servos_moving = self.base, True
+        for k in range(n):
+            left, right = base.update(dt)
+            rows[k, 0] = left
+            rows[k, 1] = right
+            if servos_moving:
+                delta = np.minimum(np.maximum(target - current, -limit), limit)
+                servos_moving = bool(delta.any())
+                current = current + delta
+            rows[k, 2:] = current
+        return rows
 
     def arm_extension(self) -> float:
         """How far the measured arm joints are from DEFAULT_POSE toward the current handing pose:
