@@ -15,7 +15,10 @@ from hypothesis import strategies as st
 
 from handing_sim import scenario
 from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.robot.arm import ARM_SPEC
+from handing_sim.robot.base import BaseController
 from handing_sim.robot.command import RobotCommand
+from handing_sim.robot.head import HEAD_SPEC
 from handing_sim.trial import run_trial
 from handing_sim.world import ROBOT_TILT_BOUND, World
 
@@ -37,23 +40,27 @@ def world() -> World:
 def test_planned_setpoints_equal_stepwise_updates(
     world: World, v: float, omega: float, extension: float, height: float, gaze, n: int
 ) -> None:
-    """plan(n) gives, row by row, exactly the ctrl that n calls of update() write."""
+    """plan(n) gives, row by row and bit for bit, the ctrl of n step-by-step updates: the base
+    ramp stepped by BaseController.update, the servos by numpy's clip of the remaining way."""
     world.reset()
     cmd = RobotCommand(
         v=v, omega=omega, arm_extension=extension, hand_height=height, gaze_target=gaze
     )
     act = world.actuators
     act.apply(cmd)
-    ctrl0 = world.data.ctrl.copy()
+    servos = act.plan_ids[2:]
+    current = world.data.ctrl[servos].copy()
+    target = np.concatenate([act.head_target, act.arm_target])
+    limit = np.concatenate([HEAD_SPEC.qdot_max, ARM_SPEC.qdot_max]) * world.dt
+    reference = BaseController(act.base_limits)
+    reference.command(cmd.v, cmd.omega)
     rows = act.plan(n, world.dt)
-    base_after_plan = act.base.realised
-    world.reset()
-    act.apply(cmd)
-    np.testing.assert_array_equal(world.data.ctrl, ctrl0)
     for k in range(n):
-        act.update(world.dt)
-        assert (world.data.ctrl[act.plan_ids] == rows[k]).all(), f"row {k} differs"
-    assert act.base.realised == base_after_plan
+        left, right = reference.update(world.dt)
+        current = current + np.minimum(np.maximum(target - current, -limit), limit)
+        assert rows[k, 0] == left and rows[k, 1] == right, f"wheels differ at step {k}"
+        assert (rows[k, 2:] == current).all(), f"servos differ at step {k}"
+    assert act.base.realised == reference.realised
 
 
 def test_planned_steps_equal_single_steps(world: World) -> None:

@@ -70,6 +70,24 @@ class _Pack:
     shoulder_half: np.ndarray  # (n,) m, horizontal offset of the hanging hand
 
 
+@dataclass
+class _Subset:
+    """Some rows of a `_Pack` (the 10 Hz state does not change between its physics steps)."""
+
+    pack: _Pack
+    rows: np.ndarray | None
+    sel: slice | np.ndarray
+    xy: np.ndarray
+    vel: np.ndarray
+    rest: np.ndarray
+    wrist: np.ndarray
+    reach: np.ndarray
+    index: np.ndarray
+    body_ids: np.ndarray
+    hand_ids: np.ndarray
+    quat: np.ndarray
+
+
 class Crowd:
     """The people in the hall, driven by flows, their minds and ORCA."""
 
@@ -101,6 +119,7 @@ class Crowd:
         self._deactivate: list[int] = []
         self._touching: set[int] = set()
         self._pack: _Pack | None = None
+        self._subset_cache: _Subset | None = None
         self.log: dict[int, PersonRecord] = {}
         self.contacts: list[ContactEvent] = []
 
@@ -555,15 +574,16 @@ class Crowd:
             self._touching = set()
             return
         pk = self._packed(world)
-        sel = slice(None) if rows is None else rows
+        sub = self._subset(pk, rows)
+        sel = sub.sel
         h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
-        xy = pk.xy[sel] + pk.vel[sel] * h
+        xy = sub.xy + sub.vel * h
         hands = np.empty((len(xy), 3))
-        hands[:, :2] = xy + pk.rest[sel]
-        hands[:, 2] = pk.wrist[sel]
-        reaching = pk.reach[sel] & (world.flyer_holder() is None)
+        hands[:, :2] = xy + sub.rest
+        hands[:, 2] = sub.wrist
+        reaching = sub.reach & (world.flyer_holder() is None)
         at_rest = pk.at_rest[sel]
-        index = np.arange(len(pk.people))[sel]
+        index = sub.index
         onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
@@ -591,8 +611,32 @@ class Crowd:
             pk.at_rest[k] = rest_now
             hands[j] = hand
         pk.hands[sel] = hands
-        world.place_pedestrians(pk.body_ids[sel], pk.hand_ids[sel], xy, pk.quat[sel], hands)
+        world.place_pedestrians(sub.body_ids, sub.hand_ids, xy, sub.quat, hands)
         self._contacts(world, t)
+
+    def _subset(self, pk: _Pack, rows: np.ndarray | None) -> _Subset:
+        """The pack's rows `rows` (None: all), kept while the same rows of the same pack are
+        synced at every physics step of a control step."""
+        cached = self._subset_cache
+        if cached is not None and cached.pack is pk and cached.rows is rows:
+            return cached
+        sel: slice | np.ndarray = slice(None) if rows is None else rows
+        sub = _Subset(
+            pk,
+            rows,
+            sel,
+            pk.xy[sel],
+            pk.vel[sel],
+            pk.rest[sel],
+            pk.wrist[sel],
+            pk.reach[sel],
+            np.arange(len(pk.people))[sel],
+            pk.body_ids[sel],
+            pk.hand_ids[sel],
+            pk.quat[sel],
+        )
+        self._subset_cache = sub
+        return sub
 
     def _contacts(self, world: Any, t: float) -> None:
         touching = set(world.robot_pedestrian_contacts())

@@ -58,7 +58,6 @@ class Actuators:
         self._servo_speed = np.concatenate([self._head_step, self._arm_step])
         # The ctrl columns `plan` fills: the two wheels, then the head and arm servos.
         self.plan_ids = np.concatenate([self._wheel_ids, servo_ids])
-        self._servo_target = np.zeros(len(servo_ids))
         self._n_head = len(self._head_ids)
         self.reset()
 
@@ -106,29 +105,30 @@ class Actuators:
 
     def plan(self, n: int, dt: float) -> np.ndarray:
         """The ctrl setpoints (n, len(plan_ids)) of the next `n` physics steps of `dt` s, one
-        row per step, in `plan_ids` order (wheels, head, arm). Advances the base ramp by n steps;
-        the servo setpoints are the current ctrl values, moved on by the same float operations
-        that `update` applies once per step, so stepping with the rows equals calling `update`
-        before every step, bit for bit. Rows stop changing once every channel is at its target,
-        which lets the world hand runs of equal rows to mj_step in one call."""
-        rows = np.empty((n, len(self.plan_ids)))
-        ctrl = self._world.data.ctrl
-        target = self._servo_target
-        target[: self._n_head] = self.head_target
-        target[self._n_head :] = self.arm_target
-        current = ctrl[self._servos].copy()
-        limit = self._servo_speed * dt
-        base, servos_moving = self.base, True
-        for k in range(n):
-            left, right = base.update(dt)
-            rows[k, 0] = left
-            rows[k, 1] = right
-            if servos_moving:
-                delta = np.minimum(np.maximum(target - current, -limit), limit)
-                servos_moving = bool(delta.any())
-                current = current + delta
-            rows[k, 2:] = current
-        return rows
+        row per step, in `plan_ids` order (wheels, head, arm). Advances the base ramp by n steps.
+        Each servo setpoint moves from its current ctrl value toward its target by at most
+        qdot_max * speed_scale * dt per step; the base's (v, omega) by at most a_max * dt and
+        alpha_max * dt, then through the drive's inverse kinematics. Plain floats, one channel
+        at a time, in the same operations as a step-by-step update, so stepping with the rows
+        is the same bit for bit; rows stop changing once every channel is at its target, which
+        lets the world hand runs of equal rows to mj_step in one call."""
+        wheels = self.base.advance(n, dt)
+        target = [*self.head_target.tolist(), *self.arm_target.tolist()]
+        current = self._world.data.ctrl[self._servos].tolist()
+        limit = (self._servo_speed * dt).tolist()
+        moving = [i for i, (c, g) in enumerate(zip(current, target, strict=True)) if c != g]
+        rows = []
+        for left, right in wheels:
+            if moving:
+                still = []
+                for i in moving:
+                    step = min(max(target[i] - current[i], -limit[i]), limit[i])
+                    current[i] = current[i] + step
+                    if current[i] != target[i]:
+                        still.append(i)
+                moving = still
+            rows.append([left, right, *current])
+        return np.array(rows).reshape(n, len(self.plan_ids))
 
     def arm_extension(self) -> float:
         """How far the measured arm joints are from DEFAULT_POSE toward the current handing pose:
