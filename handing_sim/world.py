@@ -8,7 +8,12 @@ collide with the robot, so contacts are detectable, but not with walls or each o
 crowd model keeps them apart); slide-joint pedestrians cost about twice the physics time.
 
 Positions read from `data.xpos`/`site_xpos` are those MuJoCo computed at the start of the last
-physics step, i.e. at most one step (5 ms) old; poses read from `qpos` and `mocap_pos` are now."""
+physics step, i.e. at most one step (5 ms) old; poses read from `qpos` and `mocap_pos` are now.
+
+`step(n, plan)` hands runs of equal actuator setpoints to mj_step in one call. A trial moves the
+mocap pedestrians at every step only while someone could touch the robot or reach the flyer
+(`robot_reach` bounds how far from its root the robot's colliding geoms can be); otherwise
+MuJoCo runs the 20 steps of a control step alone. Both give the same trial, bit for bit."""
 
 from __future__ import annotations
 

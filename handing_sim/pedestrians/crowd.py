@@ -3,9 +3,10 @@ pedestrian bodies and hands every physics step.
 
 Data flow: `step(t, giver, robot_xy, robot_vel)` (10 Hz) spawns due arrivals, lets each person
 perceive the giver's appearance and decide, turns intents into preferred velocities and runs one
-ORCA step with the robot as an agent. `sync_world(world, t)` (every physics step) moves the mocap
-bodies along the latest velocities, moves the hands, (de)activates slots and records robot
-contacts. The crowd never receives a condition, controller, plan or track."""
+ORCA step with the robot as an agent. `sync_world(world, t)` (every physics step, or for only the
+`physics_rows` that could touch the robot or reach the flyer) moves the mocap bodies along the
+latest velocities, moves the hands, (de)activates slots and records robot contacts. The crowd
+never receives a condition, controller, plan or track."""
 
 from __future__ import annotations
 

@@ -1,10 +1,11 @@
 """The actuator layer between a `RobotCommand` and MuJoCo's ctrl: the base's speed and
 acceleration limits, and the arm's and head's joint speed limits.
 
-`apply` (10 Hz) stores a request; `update` (every physics step, called by `World.step`) ramps
-the base and moves each position servo's setpoint toward its target by at most
-qdot_max * speed_scale * dt, so the servos follow joint trajectories no faster than the joints'
-speed limits allow and EstimatedArmTime (paper eq. 4) is what the arm really takes."""
+`apply` (10 Hz) stores a request; `plan(n, dt)` gives the setpoints of the next n physics steps
+(`World.step` writes them, one row per step): the base ramps and each position servo's setpoint
+moves toward its target by at most qdot_max * speed_scale * dt per step, so the servos follow
+joint trajectories no faster than the joints' speed limits allow and EstimatedArmTime (paper
+eq. 4) is what the arm really takes."""
 
 from __future__ import annotations
 
@@ -47,8 +48,8 @@ class Actuators:
         self._head_ids = world.actuator_ids(HEAD_JOINTS)
         self._arm_step = np.asarray(ARM_SPEC.qdot_max) * arm_speed_scale
         self._head_step = np.asarray(HEAD_SPEC.qdot_max) * arm_speed_scale
-        # update() runs every physics step: when the head and arm servos are adjacent in the
-        # model (they are in robovie.xml), it moves them as one slice, a view into ctrl.
+        # When the head and arm servos are adjacent in the model (they are in robovie.xml), plan
+        # reads their setpoints as one slice of ctrl.
         servo_ids = np.concatenate([self._head_ids, self._arm_ids])
         lo = int(servo_ids[0])
         contiguous = np.array_equal(servo_ids, np.arange(lo, lo + len(servo_ids)))
