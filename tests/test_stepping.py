@@ -147,3 +147,32 @@ def test_watching_only_people_near_the_robot_changes_nothing(
         assert fast["robot_contacts"] >= 1
     else:
         assert fast["received"]
+
+
+def test_most_control_steps_of_a_trial_run_physics_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The shortcut is taken: in a field-experiment trial, most control steps have nobody who
+    could touch the robot or reach the flyer (the people near it are the exception)."""
+    counts = []
+    rows_of = Crowd.physics_rows
+
+    def counting(self: Crowd, *args: object) -> np.ndarray:
+        rows = rows_of(self, *args)
+        counts.append(len(rows))
+        return rows
+
+    monkeypatch.setattr(Crowd, "physics_rows", counting)
+    record, _ = run_trial(scenario.load().scenario, "proposed", 0, 11)
+    alone = np.mean(np.asarray(counts) == 0)
+    assert len(counts) == round(record["robot_time_s"] / 0.1)
+    assert 0.5 <= alone < 1.0, f"{alone:.0%} of control steps ran physics alone"
+
+
+def test_a_tilted_robot_is_watched_at_every_step(world: World) -> None:
+    """Beyond the tilt the reach bound assumes, the trial falls back to stepping everyone."""
+    world.reset()
+    assert world.robot_within_tilt_bound()
+    a = int(world.model.joint("root").qposadr[0])
+    tilt = ROBOT_TILT_BOUND  # about the x axis, twice the margin the check keeps
+    world.data.qpos[a + 3 : a + 7] = (math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0)
+    assert not world.robot_within_tilt_bound()
+    world.reset()
