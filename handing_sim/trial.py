@@ -291,7 +291,8 @@ class TrialSession:
             self.monitor.reset()  # nobody's hand came near the flyer
         else:
             for k, ts in enumerate(times):
-                world.step(1, plan[k : k + 1], flyer=False)
+                world.step_with(plan[k])
+                world.check()
                 crowd.sync_world(world, ts, rows if k < n - 1 else None)
                 self._observe(ts)
                 slot = self.monitor.update(world, ts)

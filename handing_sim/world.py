@@ -17,6 +17,7 @@ MuJoCo runs the 20 steps of a control step alone. Both give the same trial, bit 
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -407,15 +408,23 @@ class World:
             plan = self.actuators.plan(n, self.dt)
         ids = self.actuators.plan_ids
         ctrl = d.ctrl
-        k = 0
-        while k < n:
-            row = plan[k]
-            run = 1
-            while k + run < n and (plan[k + run] == row).all():
-                run += 1
-            ctrl[ids] = row
-            mujoco.mj_step(m, d, run)
-            k += run
+        starts = [0, *(np.flatnonzero((plan[1:n] != plan[: n - 1]).any(axis=1)) + 1).tolist(), n]
+        for k, end in itertools.pairwise(starts):
+            ctrl[ids] = plan[k]
+            mujoco.mj_step(m, d, end - k)
+        self.check()
+        if flyer:
+            self._place_flyer()
+
+    def step_with(self, row: np.ndarray) -> None:
+        """One physics step with the setpoints `row` (a row of `Actuators.plan`), no checks:
+        for a caller that steps one at a time and calls `check` afterwards."""
+        self.data.ctrl[self.actuators.plan_ids] = row
+        mujoco.mj_step(self.model, self.data)
+
+    def check(self) -> None:
+        """Raise PhysicsError on a NaN in qpos/qvel or a MuJoCo warning since the last check."""
+        d = self.data
         count = int(self._warn_count.sum())
         if count != self._warnings:
             self._warnings = count
@@ -423,8 +432,6 @@ class World:
         # A sum is NaN (or inf) exactly when some element is non-finite or the state blew up.
         if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
             raise PhysicsError(f"t = {d.time:.3f} s: NaN in the state")
-        if flyer:
-            self._place_flyer()
 
     def _warning_name(self) -> str:
         numbers = self.data.warning.number
@@ -604,6 +611,16 @@ class World:
         self.data.mocap_quat[body_ids] = quat
         pos[hand_ids] = hand_xyz
         self.data.mocap_quat[hand_ids] = quat
+
+    def place_pedestrian_points(
+        self, mocap_ids: np.ndarray, points: np.ndarray, quat: np.ndarray | None = None
+    ) -> None:
+        """The leanest form of `place_pedestrians`, for every physics step: bodies and hands
+        by mocap index (`pedestrian_mocap_ids`) at `points` (m, 3), bodies on the floor (z 0),
+        and, unless None, orientations `quat` (m, 4)."""
+        self.data.mocap_pos[mocap_ids] = points
+        if quat is not None:
+            self.data.mocap_quat[mocap_ids] = quat
 
     def activate_pedestrian(self, k: int, height_m: float) -> None:
         """Give slot `k` the body of a person `height_m` tall (capsule torso and head)."""

@@ -80,13 +80,21 @@ class StandingGiverWorld:
         return self.hands.copy()
 
     def pedestrian_mocap_ids(self, slots):
-        return np.asarray(slots, dtype=int), np.asarray(slots, dtype=int)
+        # As in World: the bodies' mocap indices first, then the hands'.
+        slots = np.asarray(slots, dtype=int)
+        return slots, slots + len(self.peds)
 
     yaw_quaternions = staticmethod(World.yaw_quaternions)
 
     def place_pedestrians(self, body_ids, hand_ids, xy, quat, hand_xyz):
         self.peds[body_ids] = xy
-        self.hands[hand_ids] = hand_xyz
+        self.hands[hand_ids - len(self.peds)] = hand_xyz
+
+    def place_pedestrian_points(self, mocap_ids, points, quat=None):
+        n = len(self.peds)
+        body = mocap_ids < n
+        self.peds[mocap_ids[body]] = points[body, :2]
+        self.hands[mocap_ids[~body] - n] = points[~body]
 
     def activate_pedestrian(self, slot, height_m):
         self.active[slot] = True

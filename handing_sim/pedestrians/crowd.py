@@ -73,7 +73,8 @@ class _Pack:
 
 @dataclass
 class _Subset:
-    """Some rows of a `_Pack` (the 10 Hz state does not change between its physics steps)."""
+    """Some rows of a `_Pack` (the 10 Hz state does not change between its physics steps), with
+    the buffer their bodies' and hands' positions are written through."""
 
     pack: _Pack
     rows: np.ndarray | None
@@ -83,10 +84,13 @@ class _Subset:
     rest: np.ndarray
     wrist: np.ndarray
     reach: np.ndarray
+    no_reach: np.ndarray  # all False: nobody reaches once the flyer has left the clip
     index: np.ndarray
-    body_ids: np.ndarray
-    hand_ids: np.ndarray
-    quat: np.ndarray
+    ids: np.ndarray  # mocap indices: the bodies, then the hands
+    quats: np.ndarray  # their orientations, in the same order
+    points: np.ndarray  # (2m, 3) positions, in the same order
+    placed: bool = False  # orientations written
+    hand_moved: bool = False  # some hand left its rest height in `points`
 
 
 class Crowd:
@@ -576,20 +580,21 @@ class Crowd:
             return
         pk = self._packed(world)
         sub = self._subset(pk, rows)
-        sel = sub.sel
+        sel, m, points = sub.sel, len(sub.xy), sub.points
         h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
-        xy = sub.xy + sub.vel * h
-        hands = np.empty((len(xy), 3))
-        hands[:, :2] = xy + sub.rest
-        hands[:, 2] = sub.wrist
-        reaching = sub.reach & (world.flyer_holder() is None)
-        at_rest = pk.at_rest[sel]
-        index = sub.index
+        # Bodies in the first m rows of `points` (on the floor), hands in the last m.
+        xy = points[:m, :2]
+        xy[:] = sub.xy + sub.vel * h
+        np.add(xy, sub.rest, out=points[m:, :2])
+        if sub.hand_moved:
+            points[m:, 2] = sub.wrist
+            sub.hand_moved = False
+        reaching = sub.reach if world.flyer_holder() is None else sub.no_reach
         onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
-        for j in np.flatnonzero(reaching | ~at_rest):
-            k = int(index[j])
+        for j in np.flatnonzero(reaching | ~pk.at_rest[sel]):
+            k = int(sub.index[j])
             p, q = pk.people[k], xy[j]
             if reaching[j]:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
@@ -610,9 +615,12 @@ class Crowd:
             rest_now = not reaching[j] and float(np.linalg.norm(hand - target)) < 0.01
             p.hand_at_rest = rest_now
             pk.at_rest[k] = rest_now
-            hands[j] = hand
-        pk.hands[sel] = hands
-        world.place_pedestrians(sub.body_ids, sub.hand_ids, xy, sub.quat, hands)
+            points[m + j] = hand
+            sub.hand_moved = True
+        pk.hands[sel] = points[m:]
+        # The orientations hold for the whole control step: set once per subset.
+        world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
+        sub.placed = True
         self._contacts(world, t)
 
     def _subset(self, pk: _Pack, rows: np.ndarray | None) -> _Subset:
@@ -622,6 +630,10 @@ class Crowd:
         if cached is not None and cached.pack is pk and cached.rows is rows:
             return cached
         sel: slice | np.ndarray = slice(None) if rows is None else rows
+        body_ids, hand_ids, quat = pk.body_ids[sel], pk.hand_ids[sel], pk.quat[sel]
+        wrist = pk.wrist[sel]
+        points = np.zeros((2 * len(wrist), 3))
+        points[len(wrist) :, 2] = wrist
         sub = _Subset(
             pk,
             rows,
@@ -629,12 +641,13 @@ class Crowd:
             pk.xy[sel],
             pk.vel[sel],
             pk.rest[sel],
-            pk.wrist[sel],
+            wrist,
             pk.reach[sel],
+            np.zeros(len(wrist), dtype=bool),
             np.arange(len(pk.people))[sel],
-            pk.body_ids[sel],
-            pk.hand_ids[sel],
-            pk.quat[sel],
+            np.concatenate([body_ids, hand_ids]),
+            np.concatenate([quat, quat]),
+            points,
         )
         self._subset_cache = sub
         return sub
