@@ -300,8 +300,8 @@ class World:
 
     def _robot_reach_bound(self) -> float:
         """An upper bound (m) on the horizontal distance from the robot's root to any point of a
-        colliding robot geom, for every joint angle and a body tilted up to ROBOT_TILT_BOUND:
-        anything farther from the root than this cannot touch the robot.
+        colliding robot geom or to any robot site, for every joint angle and a body tilted up to
+        ROBOT_TILT_BOUND: anything farther from the root than this cannot touch the robot.
 
         Walking down the kinematic tree: a body fixed to the root has an exact position; below
         a hinge its orientation is free, so it lies within a sphere around the hinged body's
@@ -334,20 +334,27 @@ class World:
             else:
                 centre[b] = centre[parent]
                 radius[b] = radius[parent] + float(np.linalg.norm(m.body_pos[b])) + swing
-        reach = 0.0
         sin_tilt = math.sin(ROBOT_TILT_BOUND)
+
+        def extent(b: int, pos: np.ndarray, size: float) -> float:
+            if fixed[b]:
+                offset = np.zeros(3)
+                mujoco.mju_rotVecQuat(offset, pos, quat[b])
+                c, r = centre[b] + offset, 0.0
+            else:
+                c, r = centre[b], radius[b] + float(np.linalg.norm(pos))
+            return math.hypot(c[0], c[1]) + abs(c[2]) * sin_tilt + r + size
+
+        reach = 0.0
         for g in np.flatnonzero(self._geom_is_robot):
             if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
                 continue
-            b = m.geom_bodyid[g]
-            if fixed[b]:
-                offset = np.zeros(3)
-                mujoco.mju_rotVecQuat(offset, m.geom_pos[g], quat[b])
-                c, r = centre[b] + offset, 0.0
-            else:
-                c, r = centre[b], radius[b] + float(np.linalg.norm(m.geom_pos[g]))
-            r += float(m.geom_rbound[g] + m.geom_margin[g])
-            reach = max(reach, math.hypot(c[0], c[1]) + abs(c[2]) * sin_tilt + r)
+            size = float(m.geom_rbound[g] + m.geom_margin[g])
+            reach = max(reach, extent(m.geom_bodyid[g], m.geom_pos[g], size))
+        # The sites too: the handover rule measures at the clip's flyer site.
+        for site in range(m.nsite):
+            if m.body_rootid[m.site_bodyid[site]] == self._root_body:
+                reach = max(reach, extent(m.site_bodyid[site], m.site_pos[site], 0.0))
         return reach
 
     def robot_within_tilt_bound(self) -> bool:

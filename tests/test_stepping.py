@@ -88,7 +88,8 @@ def _colliding_robot_geoms(world: World) -> np.ndarray:
 
 
 def test_robot_reach_bounds_every_pose_and_is_not_loose(world: World) -> None:
-    """No colliding robot geom reaches farther from the root axis than `robot_reach`, over
+    """No colliding robot geom (nor the clip's flyer site, where the handover rule measures)
+    reaches farther from the root axis than `robot_reach`, over
     random joint angles within their ranges, random headings and tilts within the bound; and
     the farthest sampled pose comes within 25% of it."""
     m = world.model
@@ -122,6 +123,8 @@ def test_robot_reach_bounds_every_pose_and_is_not_loose(world: World) -> None:
         extent = horizontal + m.geom_rbound[geoms]
         farthest = max(farthest, float(extent.max()))
         assert extent.max() <= world.robot_reach + 1e-9
+        clip = d.site_xpos[m.site("r_clip").id]
+        assert math.hypot(clip[0] - 1.0, clip[1] + 2.0) <= world.robot_reach
     assert farthest >= 0.75 * world.robot_reach
 
 
