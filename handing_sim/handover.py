@@ -26,8 +26,10 @@ class HandoverConfig:
 class HandoverMonitor:
     """Releases the flyer to the pedestrian whose hand dwelt at the flyer site.
 
-    `update(world, t)` is called after each physics step (or at any finer rate than the dwell);
-    it returns the slot that took the flyer at this call, else None. A hand that leaves the
+    `update(world, t)` is called after each physics step (or at any finer rate than the dwell)
+    at which some hand could be within the radius; a caller that knows none can be (the trial,
+    from `Crowd.physics_rows`) skips those steps and calls `reset`, which leaves the same state.
+    It returns the slot that took the flyer at this call, else None. A hand that leaves the
     radius restarts its dwell. Several hands qualifying at once: the longest dwell wins."""
 
     def __init__(self, dwell_s: float = 0.1, radius_m: float = 0.03) -> None:
