@@ -208,4 +208,7 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path):
     assert sorted((r["condition"], r["trial"]) for r in rows) == sorted(
         (c, k) for c in ("proposed", "frontal") for k in range(4)
     )
-    assert rows[: len(kept)] == kept  # what finished before the interruption was not redone
+    # What finished before the interruption was not redone (the wall time in each record would
+    # differ); the resume rewrites the file in (condition, trial) order, so compare by key.
+    by_key = {(r["condition"], r["trial"]): r for r in rows}
+    assert [by_key[(r["condition"], r["trial"])] for r in kept] == kept
