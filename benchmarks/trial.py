@@ -6,9 +6,10 @@ trials) in wall seconds with 1 and 2 workers.
 
 Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
 mj_step inside the trial, and everything else (crowd, tracker, controller, recording, coder).
-The floor is mj_step alone on a fresh world of the same scenario for the robot's simulated
-time. Two ratios: the whole trial over the floor (the warm-up counts as cost, not as simulated
-time), and the part after the warm-up over the floor."""
+Three floors for the robot's simulated time: the trial's own mj_step time, the per-step cost of
+benchmarks/physics.py's 30-pedestrian hall, and mj_step alone on a fresh, empty world of the same
+scenario. Each is given for the whole trial (the warm-up counts as cost, not as simulated time)
+and for the part after the warm-up."""
 
 from __future__ import annotations
 
@@ -113,7 +114,7 @@ def main() -> None:
                 t0 = time.perf_counter()
                 record, _ = run_trial(loaded.scenario, cond, k, 1, world=world)
                 wall = time.perf_counter() - t0
-                warm = watch.get("warm-up", False) - before.get(("warm-up", False), 0.0)
+                warm = watch.get("warm-up") - before.get(("warm-up", False), 0.0)
                 phys = watch.get("mj_step") - before.get(("mj_step", False), 0.0)
                 sim = record["robot_time_s"]
                 floor = bare_physics(sim, loaded)

@@ -401,7 +401,7 @@ class World:
         self.actuators.reset()
         self._warnings = 0
         mujoco.mj_forward(m, d)
-        self._place_flyer()
+        self.place_flyer()
         self._warnings = int(self._warn_count.sum())
 
     def step(self, n: int = 1, plan: np.ndarray | None = None, flyer: bool = True) -> None:
@@ -421,7 +421,7 @@ class World:
             mujoco.mj_step(m, d, end - k)
         self.check()
         if flyer:
-            self._place_flyer()
+            self.place_flyer()
 
     def step_with(self, row: np.ndarray) -> None:
         """One physics step with the setpoints `row` (a row of `Actuators.plan`), no checks:
@@ -540,13 +540,13 @@ class World:
     def attach_flyer_to_clip(self) -> None:
         """Put a (new) flyer into the clip."""
         self._flyer_holder = None
-        self._place_flyer()
+        self.place_flyer()
 
     def give_flyer_to(self, k: int) -> None:
         """Pedestrian slot `k` takes the flyer: it follows that hand from now on."""
         self._check_slot(k)
         self._flyer_holder = int(k)
-        self._place_flyer()
+        self.place_flyer()
 
     def _flyer_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(centre, quaternion) of the flyer in its holder (runs every step: mju_ calls only)."""
@@ -564,9 +564,6 @@ class World:
 
     def place_flyer(self) -> None:
         """Move the flyer (visual only, it collides with nothing) to its holder now."""
-        self._place_flyer()
-
-    def _place_flyer(self) -> None:
         pos, quat = self._flyer_pose()
         self.data.mocap_pos[self._flyer_mocap] = pos
         self.data.mocap_quat[self._flyer_mocap] = quat
@@ -586,10 +583,16 @@ class World:
         """Place pedestrian slots (m,) at floor points xy (m, 2) facing yaw (m,) rad, with their
         hands at hand_xyz (m, 3)."""
         body, hand = self.pedestrian_mocap_ids(slots)
-        self.place_pedestrians(body, hand, xy, self.yaw_quaternions(yaw), hand_xyz)
+        quat = self.yaw_quaternions(yaw)
+        points = np.zeros((2 * len(body), 3))
+        points[: len(body), :2] = xy
+        points[len(body) :] = hand_xyz
+        self.place_pedestrian_points(
+            np.concatenate([body, hand]), points, np.concatenate([quat, quat])
+        )
 
     def pedestrian_mocap_ids(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(body, hand) mocap indices of pedestrian slots (m,), for `place_pedestrians`."""
+        """(body, hand) mocap indices of pedestrian slots (m,), for `place_pedestrian_points`."""
         slots = np.asarray(slots, dtype=int)
         return self._ped_mocap[slots], self._hand_mocap[slots]
 
@@ -602,29 +605,12 @@ class World:
         quat[:, 3] = np.sin(half)
         return quat
 
-    def place_pedestrians(
-        self,
-        body_ids: np.ndarray,
-        hand_ids: np.ndarray,
-        xy: np.ndarray,
-        quat: np.ndarray,
-        hand_xyz: np.ndarray,
-    ) -> None:
-        """The every-physics-step form of `set_pedestrians`, with the mocap indices and the
-        orientations computed once per 10 Hz step by the caller."""
-        pos = self.data.mocap_pos
-        pos[body_ids, :2] = xy
-        pos[body_ids, 2] = 0.0
-        self.data.mocap_quat[body_ids] = quat
-        pos[hand_ids] = hand_xyz
-        self.data.mocap_quat[hand_ids] = quat
-
     def place_pedestrian_points(
         self, mocap_ids: np.ndarray, points: np.ndarray, quat: np.ndarray | None = None
     ) -> None:
-        """The leanest form of `place_pedestrians`, for every physics step: bodies and hands
-        by mocap index (`pedestrian_mocap_ids`) at `points` (m, 3), bodies on the floor (z 0),
-        and, unless None, orientations `quat` (m, 4)."""
+        """Move pedestrian bodies and hands, by mocap index (`pedestrian_mocap_ids`), to
+        `points` (m, 3; a body's point is on the floor, z 0) and, unless None, to orientations
+        `quat` (m, 4). Runs at every physics step while someone is near the robot."""
         self.data.mocap_pos[mocap_ids] = points
         if quat is not None:
             self.data.mocap_quat[mocap_ids] = quat

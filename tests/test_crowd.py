@@ -86,10 +86,6 @@ class StandingGiverWorld:
 
     yaw_quaternions = staticmethod(World.yaw_quaternions)
 
-    def place_pedestrians(self, body_ids, hand_ids, xy, quat, hand_xyz):
-        self.peds[body_ids] = xy
-        self.hands[hand_ids - len(self.peds)] = hand_xyz
-
     def place_pedestrian_points(self, mocap_ids, points, quat=None):
         n = len(self.peds)
         body = mocap_ids < n

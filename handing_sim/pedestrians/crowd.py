@@ -575,9 +575,6 @@ class Crowd:
         if not self._people:
             self._contacts(world, t)
             return
-        if rows is not None and len(rows) == 0:
-            self._touching = set()
-            return
         pk = self._packed(world)
         sub = self._subset(pk, rows)
         sel, m, points = sub.sel, len(sub.xy), sub.points

@@ -59,7 +59,6 @@ class Actuators:
         self._servo_speed = np.concatenate([self._head_step, self._arm_step])
         # The ctrl columns `plan` fills: the two wheels, then the head and arm servos.
         self.plan_ids = np.concatenate([self._wheel_ids, servo_ids])
-        self._n_head = len(self._head_ids)
         self.reset()
 
     @property
@@ -97,12 +96,6 @@ class Actuators:
     def set_arm_target(self, q: np.ndarray) -> None:
         """Send the arm toward joint angles `q` (4,), e.g. PRINTER_POSE for the pick-up."""
         self.arm_target = ARM_SPEC.clip(np.asarray(q, dtype=float).reshape(4))
-
-    def update(self, dt: float) -> None:
-        """One physics step: wheel speeds from the base ramp; servo setpoints one speed-limited
-        step closer to their targets."""
-        row = self.plan(1, dt)[0]
-        self._world.data.ctrl[self.plan_ids] = row
 
     def plan(self, n: int, dt: float) -> np.ndarray:
         """The ctrl setpoints (n, len(plan_ids)) of the next `n` physics steps of `dt` s, one

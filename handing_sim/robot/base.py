@@ -93,19 +93,14 @@ class BaseController:
         return self.wheel_speeds(self._v, self._omega)
 
     def advance(self, n: int, dt: float) -> list[tuple[float, float]]:
-        """`update(dt)` n times, in one loop of plain floats: the wheel speeds of each step."""
+        """`update(dt)` n times: the wheel speeds of each step."""
         lim = self.limits
         a_step, alpha_step = lim.a_max * dt, lim.alpha_max * dt
-        v, omega, v_req, omega_req = self._v, self._omega, self._v_req, self._omega_req
-        half = 0.5 * self.wheel_track
         out = []
         for _ in range(n):
-            v = v + min(max(v_req - v, -a_step), a_step)
-            omega = omega + min(max(omega_req - omega, -alpha_step), alpha_step)
-            out.append(
-                ((v - omega * half) / self.wheel_radius, (v + omega * half) / self.wheel_radius)
-            )
-        self._v, self._omega = v, omega
+            self._v = _approach(self._v, self._v_req, a_step)
+            self._omega = _approach(self._omega, self._omega_req, alpha_step)
+            out.append(self.wheel_speeds(self._v, self._omega))
         return out
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
