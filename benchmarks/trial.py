@@ -9,7 +9,8 @@ mj_step inside the trial, and everything else (crowd, tracker, controller, recor
 Three floors for the robot's simulated time: the trial's own mj_step time, the per-step cost of
 benchmarks/physics.py's 30-pedestrian hall, and mj_step alone on a fresh, empty world of the same
 scenario. Each is given for the whole trial (the warm-up counts as cost, not as simulated time)
-and for the part after the warm-up."""
+and for the part after the warm-up. Then the same trials as the experiment runs them, the two
+conditions of a trial sharing its warm-up and pick-up."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from handing_sim import trial as trial_module
 from handing_sim.experiment import run_experiment
 from handing_sim.pedestrians.crowd import Crowd
 from handing_sim.tracker import PeopleTracker
-from handing_sim.trial import run_trial
+from handing_sim.trial import PrefixCache, run_trial
 from handing_sim.world import World
 
 # The floor of the sibling benchmark, loaded by path (benchmarks/ is not a package).
@@ -154,6 +155,7 @@ def main() -> None:
         print(f"  {name:30} {part:6.2f} s  {part / wall:4.0%}")
     rest = wall - warm - shown
     print(f"  {'controller, actuators, loop':30} {rest:6.2f} s  {rest / wall:4.0%}")
+    shared_pairs(loaded, world, args.trials, totals)
     if args.skip_experiment:
         return
     for workers in (1, 2):
@@ -170,6 +172,32 @@ def main() -> None:
                 progress=False,
             )
             print(f"30 + 30 trials with {workers} worker(s): {time.perf_counter() - t0:.1f} s")
+
+
+def shared_pairs(
+    loaded: scenario.LoadedScenario, world: World, trials: int, solo: dict[str, float]
+) -> None:
+    """The same trials as an experiment runs them: both conditions of a trial back to back,
+    the second starting from the first's warm-up and pick-up (trial.PrefixCache; the records
+    are the same), against each trial on its own, without the stopwatches, alternating. The
+    floor is still the bare physics of every condition's robot time, so the shared pick-up's
+    physics, run once, counts twice there."""
+    walls = {"alone": 0.0, "shared": 0.0}
+    cache = PrefixCache()
+    for k in range(trials):
+        for mode, prefixes in (("alone", None), ("shared", cache)):
+            for cond in ("proposed", "frontal"):
+                t0 = time.perf_counter()
+                run_trial(loaded.scenario, cond, k, 1, world=world, prefixes=prefixes)
+                walls[mode] += time.perf_counter() - t0
+    alone, shared = walls["alone"], walls["shared"]
+    print(
+        f"the same {2 * trials} trials without stopwatches: {alone:.2f} s wall alone, "
+        f"{shared:.2f} s as pairs sharing their warm-up and pick-up ({cache.hits} shared, "
+        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over an "
+        f"empty hall ({solo['floor']:.2f} s): {alone / solo['floor']:.2f}x alone, "
+        f"{shared / solo['floor']:.2f}x shared"
+    )
 
 
 if __name__ == "__main__":

@@ -1,10 +1,13 @@
 """The batch runner behind the experiment, givers, calibrate and sweep commands.
 
 Tasks are (condition, trial index); each worker process keeps one MuJoCo world (built once per
-worker, reset per trial). Records stream back as trials finish and are appended to
-`trials.jsonl` at once, so nothing finished is lost; a re-run on the same folder skips trials
-already recorded. A trial that raises, or whose worker dies, is retried once with the same seed;
-its single record then says `attempts` and, if it failed again, `status: "failed"`."""
+worker, reset per trial). The conditions of one trial go to the same worker as one job, one
+after another: they share the trial's flow seed, so the later ones start from the first one's
+warm-up and pick-up (`trial.PrefixCache`) instead of simulating them again. Records stream
+back as jobs finish and are appended to `trials.jsonl` at once, so nothing finished is lost; a
+re-run on the same folder skips trials already recorded. A trial that raises, or whose worker
+dies, is retried once with the same seed; its single record then says `attempts` and, if it
+failed again, `status: "failed"`."""
 
 from __future__ import annotations
 
@@ -42,14 +45,31 @@ _WORKER: dict[str, Any] = {}
 
 def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams | None) -> None:
     _WORKER.clear()
-    _WORKER.update(scenario=scenario, seed=master_seed, params=params, world=None)
+    _WORKER.update(scenario=scenario, seed=master_seed, params=params, world=None, prefixes=None)
+
+
+def groups(tasks: Iterable[Task]) -> list[list[Task]]:
+    """Consecutive tasks of the same trial index, as one job each."""
+    out: list[list[Task]] = []
+    for task in tasks:
+        if out and out[-1][0].trial == task.trial:
+            out[-1].append(task)
+        else:
+            out.append([task])
+    return out
+
+
+def _run_group(group: list[Task], attempt: int) -> list[tuple[Task, dict, Any]]:
+    return [_run(task, attempt) for task in group]
 
 
 def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.ndarray] | None]:
-    from handing_sim.trial import run_trial  # the worker imports MuJoCo once, on first use
+    from handing_sim.trial import PrefixCache, run_trial  # MuJoCo loads once, on first use
     from handing_sim.world import World
 
     scenario: Scenario = _WORKER["scenario"]
+    if _WORKER.get("prefixes") is None:
+        _WORKER["prefixes"] = PrefixCache()
     if _WORKER["world"] is None:
         _WORKER["world"] = World(
             scenario.hall,
@@ -64,9 +84,11 @@ def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.n
             _WORKER["seed"],
             _WORKER["params"],
             world=_WORKER["world"],
+            prefixes=_WORKER["prefixes"],
         )
     except Exception as exc:  # a broken trial must cost only itself
         _WORKER["world"] = None  # rebuild: the world may be in a bad state
+        _WORKER["prefixes"] = None
         record = {
             "condition": task.condition,
             "trial": task.trial,
@@ -101,12 +123,12 @@ def _process(
     pending = list(tasks)
     while pending:
         with ProcessPoolExecutor(workers, initializer=_init_pool_worker, initargs=init) as pool:
-            futures: dict[Future, Task] = {}
-            it = iter(pending)
-            # Keep twice as many tasks in flight as workers: the pool stays busy, and a broken
+            futures: dict[Future, list[Task]] = {}
+            it = iter(groups(pending))
+            # Keep twice as many jobs in flight as workers: the pool stays busy, and a broken
             # pool loses only what was in flight.
-            for task in it:
-                futures[pool.submit(_run, task, attempt)] = task
+            for group in it:
+                futures[pool.submit(_run_group, group, attempt)] = group
                 if len(futures) >= 2 * workers:
                     break
             done_keys: set[tuple[str, int]] = set()
@@ -114,12 +136,12 @@ def _process(
                 while futures:
                     done, _ = wait(futures, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        task = futures.pop(fut)
-                        yield fut.result()
-                        done_keys.add(task.key)
+                        group = futures.pop(fut)
+                        yield from fut.result()
+                        done_keys.update(task.key for task in group)
                         nxt = next(it, None)
                         if nxt is not None:
-                            futures[pool.submit(_run, nxt, attempt)] = nxt
+                            futures[pool.submit(_run_group, nxt, attempt)] = nxt
                 pending = []
             except KeyboardInterrupt:
                 # Queued trials are dropped; the ones running finish (their records are lost,
@@ -127,22 +149,24 @@ def _process(
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
             except BrokenProcessPool as exc:
-                lost = [t for t in futures.values()]
+                lost = [t for group in futures.values() for t in group]
                 for task in lost:
-                    yield (
-                        task,
-                        {
-                            "condition": task.condition,
-                            "trial": task.trial,
-                            "status": "failed",
-                            "reason": f"worker process died: {exc}",
-                            "attempts": attempt,
-                            "timing": {},
-                        },
-                        None,
-                    )
+                    yield failed_record(task, f"worker process died: {exc}", attempt)
                     done_keys.add(task.key)
                 pending = [t for t in pending if t.key not in done_keys]
+
+
+def failed_record(task: Task, reason: str, attempt: int) -> tuple[Task, dict[str, Any], None]:
+    """The result of a task whose worker died or raised outside the trial."""
+    record = {
+        "condition": task.condition,
+        "trial": task.trial,
+        "status": "failed",
+        "reason": reason,
+        "attempts": attempt,
+        "timing": {},
+    }
+    return task, record, None
 
 
 def run_tasks(
@@ -174,7 +198,7 @@ def run_tasks(
         from handing_sim.ray_backend import run_ray
 
         def runner(ts: list[Task], attempt: int) -> Iterator:
-            return run_ray(ts, init, workers, attempt, address, _run_remote)
+            return run_ray(groups(ts), init, workers, attempt, address, _run_remote)
 
     retry: list[Task] = []
     for task, record, arrays in runner(tasks, 1):
@@ -187,12 +211,12 @@ def run_tasks(
             yield task, record, arrays
 
 
-def _run_remote(task: Task, attempt: int, init: tuple) -> tuple[Task, dict, Any]:
-    """Entry point for remote backends: initialise this process once, then run."""
+def _run_remote(group: list[Task], attempt: int, init: tuple) -> list[tuple[Task, dict, Any]]:
+    """Entry point for remote backends: initialise this process once, then run a job."""
     if _WORKER.get("init") != init:
         _init_worker(*init)
         _WORKER["init"] = init
-    return _run(task, attempt)
+    return _run_group(group, attempt)
 
 
 class ResultsFile:

@@ -5,6 +5,7 @@ per-condition tallies and the tests between the first two conditions."""
 from __future__ import annotations
 
 import json
+import math
 import platform
 import subprocess
 from collections.abc import Sequence
@@ -55,7 +56,8 @@ def condition_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in rows if r.get("status") == "ok"]
     received = sum(bool(r["received"]) for r in ok)
     n = len(ok)
-    robot_time = sum(float(r.get("robot_time_s") or 0.0) for r in rows)
+    # fsum: exactly rounded, so the figures do not depend on the order trials finished in.
+    robot_time = math.fsum(float(r.get("robot_time_s") or 0.0) for r in rows)
     deviations = [r["bystander_deviation_m"] for r in ok if r.get("bystanders")]
     contacts = sum(int(r.get("robot_contacts") or 0) for r in ok)
     mins = [r["min_distance_m"] for r in ok if r.get("min_distance_m") is not None]
@@ -66,7 +68,7 @@ def condition_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "ci95": list(wilson_interval(received, n)),
         "reactions": {c.value: sum(r["reaction"] == c.value for r in ok) for c in REACTIONS},
         "flyers_per_hour": received / robot_time * 3600.0 if robot_time > 0 else 0.0,
-        "bystander_deviation_m": sum(deviations) / len(deviations) if deviations else 0.0,
+        "bystander_deviation_m": math.fsum(deviations) / len(deviations) if deviations else 0.0,
         "no_target": sum(r.get("status") == "no_target" for r in rows),
         "failed": sum(r.get("status") == "failed" for r in rows),
         "robot_contacts": contacts,
@@ -84,6 +86,7 @@ def summarize(
 ) -> dict[str, Any]:
     """The summary of a batch of trial records (computed from the file, so a resumed run gives
     the same summary as an uninterrupted one)."""
+    rows = sorted(rows, key=lambda r: (r["condition"], int(r["trial"])))
     by = {c: [r for r in rows if r["condition"] == c] for c in conditions}
     summary: dict[str, Any] = {"conditions": {c: condition_summary(by[c]) for c in conditions}}
     if len(conditions) >= 2:

@@ -12,14 +12,16 @@ from handing_sim.errors import UserError
 
 
 def run_ray(
-    tasks: list[Any],
+    jobs: list[list[Any]],
     init: tuple,
     workers: int,
     attempt: int,
     address: str | None,
-    run_remote: Callable[[Any, int, tuple], tuple],
+    run_remote: Callable[[list[Any], int, tuple], list[tuple]],
 ) -> Iterator[tuple[Any, dict, Any]]:
-    """Yield (task, record, arrays) as Ray tasks finish."""
+    """Yield (task, record, arrays) as Ray tasks (one job of tasks each) finish."""
+    from handing_sim.batch import failed_record
+
     try:
         import ray
     except ImportError:
@@ -39,26 +41,17 @@ def run_ray(
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(run_remote)
         init_ref = ray.put(init)
-        pending = {remote.remote(task, attempt, init_ref): task for task in tasks}
+        pending = {remote.remote(job, attempt, init_ref): job for job in jobs}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             ref = done[0]
-            task = pending.pop(ref)
+            job = pending.pop(ref)
             try:
-                yield ray.get(ref)
-            except Exception as exc:  # the task's worker died or raised outside the trial
-                yield (
-                    task,
-                    {
-                        "condition": task.condition,
-                        "trial": task.trial,
-                        "status": "failed",
-                        "reason": f"ray task failed: {type(exc).__name__}: {exc}",
-                        "attempts": attempt,
-                        "timing": {},
-                    },
-                    None,
-                )
+                results = ray.get(ref)
+            except Exception as exc:  # the job's worker died or raised outside the trial
+                reason = f"ray task failed: {type(exc).__name__}: {exc}"
+                results = [failed_record(task, reason, attempt) for task in job]
+            yield from results
     finally:
         if started_here:
             ray.shutdown()

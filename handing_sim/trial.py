@@ -9,6 +9,7 @@ world -> crowd (perception, decisions, ORCA) and tracker -> controller -> actuat
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from handing_sim.scenario import TIME_SLOTS, Scenario
 from handing_sim.seeding import condition_seed, flow_seed, trial_seed_int
 from handing_sim.tracker import PeopleTracker
 from handing_sim.tracks import TrackFrame
-from handing_sim.world import World
+from handing_sim.world import World, WorldSnapshot
 
 CONTROL_DT = 0.1  # s: the paper's 10 Hz control loop (MODEL.md section 2)
 # A robot that touches a person while driving faster than this is a safety violation: 0.3 m/s
@@ -197,6 +198,8 @@ class TrialSession:
         self.min_dist = math.inf
         self.contact_events: list[tuple[float, int, float]] = []
         self._touching: set[int] = set()
+        # The tracker's inputs, kept while a prefix is recorded (see `prefix`).
+        self._tracker_inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     # -- phases ---------------------------------------------------------------------------
     def warm_up(self) -> None:
@@ -217,6 +220,59 @@ class TrialSession:
             self.world.actuators.set_arm_target(target)
             self.step(RobotCommand(), arm=False)
         self.world.attach_flyer_to_clip()
+
+    # -- the shared prefix ------------------------------------------------------------------
+    def record_prefix(self) -> None:
+        """Keep the tracker's inputs from now on, so that `prefix` can be taken later."""
+        self._tracker_inputs = []
+
+    def prefix(self) -> TrialPrefix:
+        """The trial so far, for another condition of the same trial to start from (`resume`).
+        Warm-up and pick-up depend on the flow seed, the giver's embodiment and kinematics and
+        the pick-up's duration, never on the controller; only the tracker's noise (seeded per
+        condition) differs, so the tracker keeps no state here: its inputs are replayed."""
+        if self._tracker_inputs is None:
+            raise RuntimeError("call record_prefix() before the first step")
+        return TrialPrefix(
+            self.world.snapshot(),
+            self._copy_shared(self),
+            tuple(self._tracker_inputs),
+        )
+
+    def resume(self, prefix: TrialPrefix) -> None:
+        """Continue from `prefix` (of the same trial, seed, pedestrian parameters, world and
+        robot configuration) as if this session had run the warm-up and pick-up itself."""
+        self.world.restore(prefix.world)
+        for name, value in self._copy_shared(prefix.state).items():
+            setattr(self, name, value)
+        for ts, ids, xy, heights in prefix.tracker_inputs:
+            self.tracker.observe(ts, ids, xy, heights)
+
+    _SHARED = (
+        "crowd",
+        "monitor",
+        "rec",
+        "please",
+        "step_index",
+        "t",
+        "handover_t",
+        "handover_person",
+        "min_dist",
+        "contact_events",
+        "_touching",
+    )
+
+    def _copy_shared(self, source: Any) -> dict[str, Any]:
+        """A deep copy of the state a prefix carries (scenario and parameters stay shared: they
+        are immutable)."""
+        state = (
+            source if isinstance(source, dict) else {n: getattr(source, n) for n in self._SHARED}
+        )
+        memo: dict[int, Any] = {
+            id(obj): obj for obj in (self.scenario, self.params, self.scenario.hall)
+        }
+        memo.update((id(v), v) for v in vars(self.scenario).values())
+        return copy.deepcopy(state, memo)
 
     # -- one 10 Hz step ---------------------------------------------------------------------
     def robot_state(self) -> RobotState:
@@ -306,6 +362,8 @@ class TrialSession:
         if self.tracker.due(ts):
             ids, xy, _, heights, _ = self.crowd.ground_truth(ts)
             self.tracker.observe(ts, ids, xy, heights)
+            if self._tracker_inputs is not None:
+                self._tracker_inputs.append((ts, ids, xy, heights))
 
     # -- the record -------------------------------------------------------------------------
     def finish(self, timeline: dict[str, Any], target_track: int | None) -> dict[str, Any]:
@@ -368,6 +426,40 @@ class TrialSession:
         return record
 
 
+@dataclass(frozen=True)
+class TrialPrefix:
+    """A trial after its warm-up and pick-up (`TrialSession.prefix`)."""
+
+    world: WorldSnapshot
+    state: dict[str, Any]  # the session's shared fields, deep-copied
+    tracker_inputs: tuple[tuple[float, np.ndarray, np.ndarray, np.ndarray], ...]
+
+
+class PrefixCache:
+    """The last trial's prefix, for the next condition of the same trial (common random
+    numbers: every condition of trial k shares its flow seed, so its warm-up and pick-up too).
+    A batch worker keeps one and runs the conditions of a trial one after another."""
+
+    def __init__(self) -> None:
+        self._key: tuple[Any, ...] | None = None
+        self._held: tuple[Any, ...] = ()  # keeps the objects whose ids are in the key alive
+        self._prefix: TrialPrefix | None = None
+        self.hits = 0
+
+    @staticmethod
+    def key(objects: tuple[Any, ...], values: tuple[Any, ...]) -> tuple[Any, ...]:
+        return (*(id(o) for o in objects), *values)
+
+    def get(self, key: tuple[Any, ...]) -> TrialPrefix | None:
+        if self._prefix is not None and key == self._key:
+            self.hits += 1
+            return self._prefix
+        return None
+
+    def put(self, key: tuple[Any, ...], held: tuple[Any, ...], prefix: TrialPrefix) -> None:
+        self._key, self._held, self._prefix = key, held, prefix
+
+
 class TrialProtocol:
     """The end rules of one interaction (scenario table `[trial]`), shared by `run_trial` and
     the gym env: the interaction is committed once the arm starts (t_armstart); before that the
@@ -423,10 +515,13 @@ def run_trial(
     params: PedestrianParams | None = None,
     world: World | None = None,
     on_step: Callable[[TrialSession], None] | None = None,
+    prefixes: PrefixCache | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Run one trial; returns (record, recording arrays). Physics trouble gives a record with
     status "failed" and its reason; it never raises for it. `on_step` is called after every
-    10 Hz step of the interaction phase (e.g. to render video frames)."""
+    10 Hz step of the interaction phase (e.g. to render video frames). With `prefixes` (and a
+    `world` that stays the same), a trial whose warm-up and pick-up the previous call already
+    ran starts from where that one's ended: the same record, bit for bit, at less cost."""
     controller = make_controller(condition, scenario.controller)
     session = TrialSession(
         scenario,
@@ -441,9 +536,31 @@ def run_trial(
     )
     cfg = scenario.trial
     controller.reset(scenario.hall, session.home, np.random.default_rng(session.controller_seed))
+    pickup_s = float(controller.pickup_duration_s)
+    held = (scenario, params, world)
+    key = PrefixCache.key(
+        held,
+        (
+            trial,
+            master_seed,
+            controller.giver_is_robot,
+            controller.base_limits,
+            controller.arm_speed_scale,
+            pickup_s,
+        ),
+    )
+    shared = prefixes is not None and world is not None
     try:
-        session.warm_up()
-        session.pick_up(float(controller.pickup_duration_s))
+        prefix = prefixes.get(key) if shared else None
+        if prefix is not None:
+            session.resume(prefix)
+        else:
+            if shared:
+                session.record_prefix()
+            session.warm_up()
+            session.pick_up(pickup_s)
+            if shared:
+                prefixes.put(key, held, session.prefix())
         protocol = TrialProtocol(cfg, session.t)
         while True:
             command = controller.step(session.robot_state(), session.frame())

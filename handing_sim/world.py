@@ -17,9 +17,12 @@ MuJoCo runs the 20 steps of a control step alone. Both give the same trial, bit 
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -83,6 +86,20 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
     q[..., 0] = np.cos(half)
     q[..., 3] = np.sin(half)
     return q
+
+
+@dataclass(frozen=True)
+class WorldSnapshot:
+    """A `World`'s state at one instant (`World.snapshot`)."""
+
+    data: mujoco.MjData
+    geoms: tuple[np.ndarray, ...]  # geom_size, geom_pos, geom_rbound, geom_aabb
+    flyer_holder: int | None
+    warnings: int
+    ped_active: np.ndarray
+    ped_height: np.ndarray
+    arm_speed_scale: float
+    actuators: dict[str, Any]
 
 
 class World:
@@ -403,6 +420,38 @@ class World:
         mujoco.mj_forward(m, d)
         self.place_flyer()
         self._warnings = int(self._warn_count.sum())
+
+    def snapshot(self) -> WorldSnapshot:
+        """Everything a trial changes in this world: mjData, the pedestrian bodies' shapes,
+        the flyer's holder and the actuators. `restore` returns to it exactly."""
+        m = self.model
+        return WorldSnapshot(
+            data=copy.copy(self.data),
+            geoms=tuple(a.copy() for a in (m.geom_size, m.geom_pos, m.geom_rbound, m.geom_aabb)),
+            flyer_holder=self._flyer_holder,
+            warnings=self._warnings,
+            ped_active=self._ped_active.copy(),
+            ped_height=self._ped_height.copy(),
+            arm_speed_scale=self.actuators.arm_speed_scale,
+            actuators=self.actuators.state(),
+        )
+
+    def restore(self, snap: WorldSnapshot) -> None:
+        """Return to `snap` (from `snapshot` of this world, robot configured the same way);
+        stepping on from here is the same, bit for bit, as stepping on from there."""
+        if snap.arm_speed_scale != self.actuators.arm_speed_scale:
+            raise ValueError("world snapshot taken with another arm speed scale")
+        m = self.model
+        mujoco.mj_copyData(self.data, m, snap.data)
+        for dst, src in zip(
+            (m.geom_size, m.geom_pos, m.geom_rbound, m.geom_aabb), snap.geoms, strict=True
+        ):
+            dst[:] = src
+        self._flyer_holder = snap.flyer_holder
+        self._warnings = snap.warnings
+        self._ped_active[:] = snap.ped_active
+        self._ped_height[:] = snap.ped_height
+        self.actuators.set_state(snap.actuators)
 
     def step(self, n: int = 1, plan: np.ndarray | None = None, flyer: bool = True) -> None:
         """Advance `n` physics steps with the actuators' setpoints `plan` (n rows, see

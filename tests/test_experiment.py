@@ -9,9 +9,11 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from handing_sim import scenario
-from handing_sim.experiment import run_experiment
+from handing_sim.experiment import run_experiment, summarize
 from handing_sim.reactions import REACTIONS
 
 TRIAL_FIELDS = {
@@ -145,6 +147,22 @@ def test_same_seed_same_records(small_run, tmp_path):
         )
 
     assert strip(_rows(out)) == strip(_rows(tmp_path))
+
+
+@settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(order=st.randoms(use_true_random=False))
+def test_the_summary_does_not_depend_on_the_order_trials_finished_in(small_run, order):
+    """Workers finish trials in any order; the figures (float sums included) must not care."""
+    out, _ = small_run
+    rows = _rows(out)
+    shuffled = list(rows)
+    order.shuffle(shuffled)
+    conditions = ("proposed", "frontal")
+    a, b = summarize(rows, conditions, None, 11), summarize(shuffled, conditions, None, 11)
+    assert a["conditions"] == b["conditions"] and a["success_test"] == b["success_test"]
+    assert a["coder_kappa"] == b["coder_kappa"]
 
 
 @pytest.mark.slow

@@ -10,11 +10,17 @@ and not while it stands or moves away, so that a robot standing 0.7 m beside a p
 0.3 + ~0.22 m) does not make people swerve.
 
 pyrvo computes in float32 and cannot remove agents: we keep positions in float64 ourselves,
-write them into pyrvo before every step, and park freed agents far away for reuse. Neighbour
+write them into pyrvo before every step, and park freed agents far away for reuse. Nor can it
+be copied; `copy.deepcopy` of a Locomotion rebuilds the simulator, agent by agent in the same
+order, which is all the state RVO2 carries from one step to the next (its k-d trees and ORCA
+lines are rebuilt at every step), so the copy steps the same as the original, bit for bit. Neighbour
 search is RVO2's k-d tree, so the cost grows about linearly with the number of agents at a
 fixed density."""
 
 from __future__ import annotations
+
+import copy
+from typing import Any
 
 import numpy as np
 import pyrvo
@@ -31,24 +37,17 @@ class Locomotion:
     def __init__(self, geometry: Geometry, params: LocomotionParams) -> None:
         self.params = params
         self.dt = params.time_step.value
-        self._sim = pyrvo.RVOSimulator(
-            self.dt,
-            params.neighbor_dist.value,
-            int(params.max_neighbors.value),
-            params.time_horizon.value,
-            params.time_horizon_obst.value,
-            0.2,
-            2.0,
-        )
-        for a, b in geometry.wall_segments():
-            self._sim.add_obstacle([(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))])
+        self._obstacles: list[list[tuple[float, float]]] = [
+            [(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))]
+            for a, b in geometry.wall_segments()
+        ]
         for box in geometry.obstacles:
             (cx, cy), (hx, hy) = box.center, box.half_size
             # RVO2 wants polygon vertices counter-clockwise.
-            self._sim.add_obstacle(
+            self._obstacles.append(
                 [(cx - hx, cy - hy), (cx + hx, cy - hy), (cx + hx, cy + hy), (cx - hx, cy + hy)]
             )
-        self._sim.process_obstacles()
+        self._sim = self._new_sim()
         self._robot = self._sim.add_agent((-_PARK, -_PARK))
         self._sim.set_agent_max_speed(self._robot, 5.0)
         self._free: list[int] = []
@@ -56,6 +55,45 @@ class Locomotion:
         self.robot_xy = np.array([-_PARK, -_PARK])
         self.robot_vel = np.zeros(2)
         self.robot_base_radius = 0.0
+
+    def _new_sim(self) -> Any:
+        p = self.params
+        sim = pyrvo.RVOSimulator(
+            self.dt,
+            p.neighbor_dist.value,
+            int(p.max_neighbors.value),
+            p.time_horizon.value,
+            p.time_horizon_obst.value,
+            0.2,
+            2.0,
+        )
+        for vertices in self._obstacles:
+            sim.add_obstacle(vertices)
+        sim.process_obstacles()
+        return sim
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Locomotion:
+        clone = object.__new__(Locomotion)
+        memo[id(self)] = clone
+        for name, value in vars(self).items():
+            if name != "_sim":
+                setattr(clone, name, copy.deepcopy(value, memo))
+        old, sim = self._sim, clone._new_sim()
+        for a in range(old.get_num_agents()):
+            pos = old.get_agent_position(a)
+            if sim.add_agent((pos.x, pos.y)) != a:  # RVO2 numbers agents in order of adding
+                raise RuntimeError("pyrvo renumbered agents while copying")
+            vel, pref = old.get_agent_velocity(a), old.get_agent_pref_velocity(a)
+            sim.set_agent_velocity(a, (vel.x, vel.y))
+            sim.set_agent_pref_velocity(a, (pref.x, pref.y))
+            sim.set_agent_radius(a, old.get_agent_radius(a))
+            sim.set_agent_max_speed(a, old.get_agent_max_speed(a))
+            sim.set_agent_neighbor_dist(a, old.get_agent_neighbor_dist(a))
+            sim.set_agent_max_neighbors(a, old.get_agent_max_neighbors(a))
+            sim.set_agent_time_horizon(a, old.get_agent_time_horizon(a))
+            sim.set_agent_time_horizon_obst(a, old.get_agent_time_horizon_obst(a))
+        clone._sim = sim
+        return clone
 
     def add(self, xy: np.ndarray, radius: float, max_speed: float) -> int:
         """An agent at `xy` (reusing a parked one when possible); returns its handle."""

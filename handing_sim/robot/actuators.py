@@ -9,6 +9,7 @@ eq. 4) is what the arm really takes."""
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import TYPE_CHECKING
 
@@ -76,6 +77,27 @@ class Actuators:
         ctrl[self._wheel_ids] = 0.0
         ctrl[self._arm_ids] = self.arm_target
         ctrl[self._head_ids] = self.head_target
+
+    def state(self) -> dict[str, object]:
+        """What `apply` and `plan` have changed since `reset` (for `World.snapshot`)."""
+        return {
+            "base": copy.copy(self.base),
+            "hand_height": self._hand_height,
+            "handing": self._handing.copy(),
+            "arm_target": self.arm_target.copy(),
+            "head_target": self.head_target.copy(),
+        }
+
+    def set_state(self, state: dict[str, object]) -> None:
+        """Return to a `state()` of actuators with the same limits (the ctrl is the world's)."""
+        base = state["base"]
+        if not isinstance(base, BaseController) or base.limits != self.base.limits:
+            raise ValueError("actuator state taken with other base limits")
+        self.base = copy.copy(base)
+        self._hand_height = float(state["hand_height"])  # type: ignore[arg-type]
+        self._handing = np.array(state["handing"])
+        self.arm_target = np.array(state["arm_target"])
+        self.head_target = np.array(state["head_target"])
 
     def apply(self, cmd: RobotCommand, arm: bool = True) -> None:
         """Store a 10 Hz command: base request, arm target on the way to the handing pose for

@@ -1,0 +1,123 @@
+"""The shared trial prefix changes no result: the conditions of one trial share its flow seed,
+so a later condition may start from the first one's warm-up and pick-up. Each piece that makes
+this possible (copying the ORCA simulator, a world snapshot, replaying the tracker's inputs) is
+checked against simulating again, bit for bit."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from handing_sim import scenario
+from handing_sim.batch import Task, groups
+from handing_sim.geometry import Geometry
+from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.pedestrians.flows import FlowConfig
+from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.robot.command import RobotCommand
+from handing_sim.trial import PrefixCache, run_trial
+from handing_sim.world import World
+
+
+def _walk(crowd: Crowd, t0: float, steps: int) -> list[np.ndarray]:
+    out = []
+    for k in range(steps):
+        t = t0 + 0.1 * k
+        # A robot driving through the crowd, so that ORCA has something to avoid.
+        robot = np.array([-4.0 + 0.05 * k, 0.5])
+        crowd.step(t, None, robot, np.array([0.5, 0.0]))
+        ids, xy, vel, _, _ = crowd.ground_truth()
+        out.append(np.concatenate([ids.astype(float), xy.ravel(), vel.ravel()]))
+    return out
+
+
+@pytest.mark.parametrize("seed", [3, 17])
+def test_a_copied_crowd_walks_on_like_the_original(seed: int) -> None:
+    """copy.deepcopy rebuilds pyrvo's simulator (which cannot be copied) agent by agent; the
+    copy and the original then walk the same, bit for bit, parked agents and all."""
+    crowd = Crowd(
+        Geometry(), FlowConfig(), PedestrianParams(), np.random.default_rng(seed), 30, "midday"
+    )
+    crowd.populate(0.0, 12)
+    _walk(crowd, 0.0, 150)  # long enough for people to leave and their agents to be parked
+    twin = copy.deepcopy(crowd)
+    a, b = _walk(crowd, 15.0, 150), _walk(twin, 15.0, 150)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert len({len(x) for x in a}) > 1, "people should come and go during the comparison"
+
+
+def test_a_restored_world_steps_on_like_the_original() -> None:
+    world = World(n_pedestrians=4)
+    world.reset()
+    world.activate_pedestrian(1, 1.62)
+    world.set_pedestrians(np.array([1]), np.array([[0.9, 0.1]]), np.array([3.0]), np.zeros((1, 3)))
+    world.actuators.apply(RobotCommand(v=0.4, omega=0.3, arm_extension=0.6))
+    world.step(60)
+    snap = world.snapshot()
+
+    def on() -> np.ndarray:
+        world.actuators.apply(RobotCommand(v=0.2, omega=-0.2, arm_extension=1.0))
+        world.step(80)
+        d = world.data
+        return np.concatenate([d.qpos, d.qvel, d.ctrl, d.mocap_pos.ravel()])
+
+    first = on()
+    world.activate_pedestrian(2, 1.9)  # changes the model: restore must undo it
+    size = world.model.geom_size.copy()
+    world.give_flyer_to(1)
+    moved_on = on()
+    world.restore(snap)
+    assert not world.pedestrian_active(2) and world.flyer_holder() is None
+    assert not np.array_equal(world.model.geom_size, size)
+    second = on()
+    assert np.array_equal(first, second)
+    assert not np.array_equal(first, moved_on)
+
+
+@pytest.fixture(scope="module")
+def field() -> tuple[scenario.Scenario, World]:
+    loaded = scenario.load()
+    sc = loaded.scenario
+    return sc, World(sc.hall, n_pedestrians=sc.trial.pedestrian_slots)
+
+
+def _strip(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k != "timing"}
+
+
+@pytest.mark.parametrize("trial", [0, 4])
+def test_a_trial_from_the_shared_prefix_is_the_trial(field, trial: int) -> None:
+    """frontal after proposed, from the cache, gives the record and recording of frontal run
+    on its own."""
+    sc, world = field
+    cache = PrefixCache()
+    run_trial(sc, "proposed", trial, 11, world=world, prefixes=cache)
+    shared, shared_arrays = run_trial(sc, "frontal", trial, 11, world=world, prefixes=cache)
+    assert cache.hits == 1
+    alone, alone_arrays = run_trial(sc, "frontal", trial, 11, world=world)
+    assert _strip(shared) == _strip(alone)
+    assert shared_arrays.keys() == alone_arrays.keys()
+    for name in alone_arrays:
+        assert np.array_equal(shared_arrays[name], alone_arrays[name]), name
+
+
+def test_the_prefix_is_not_shared_across_trials_or_seeds(field) -> None:
+    sc, world = field
+    cache = PrefixCache()
+    run_trial(sc, "frontal", 1, 11, world=world, prefixes=cache)
+    run_trial(sc, "frontal", 2, 11, world=world, prefixes=cache)
+    run_trial(sc, "frontal", 2, 12, world=world, prefixes=cache)
+    assert cache.hits == 0
+
+
+def test_batch_jobs_group_the_conditions_of_a_trial() -> None:
+    tasks = [Task(c, k) for k in (0, 1, 3) for c in ("proposed", "frontal")] + [Task("x", 3)]
+    jobs = groups(tasks)
+    assert [[t.key for t in job] for job in jobs] == [
+        [("proposed", 0), ("frontal", 0)],
+        [("proposed", 1), ("frontal", 1)],
+        [("proposed", 3), ("frontal", 3), ("x", 3)],
+    ]
+    assert [t for job in jobs for t in job] == tasks
