@@ -125,6 +125,7 @@ class Crowd:
         self._touching: set[int] = set()
         self._pack: _Pack | None = None
         self._subset_cache: _Subset | None = None
+        self._truth: tuple[np.ndarray, ...] | None = None  # see _truth_arrays
         self.log: dict[int, PersonRecord] = {}
         self.contacts: list[ContactEvent] = []
 
@@ -176,6 +177,7 @@ class Crowd:
         )
         person.hand = self._rest_hand(person)
         self._unpack()
+        self._truth = None
         self._people[pid] = person
         self._by_slot[slot] = pid
         self.log[pid] = record
@@ -256,6 +258,7 @@ class Crowd:
         ]
         for pid in gone:
             self._unpack()
+            self._truth = None
             p = self._people.pop(pid)
             p.mind.record.left_t = t
             self._loco.remove(p.agent)
@@ -279,6 +282,7 @@ class Crowd:
                 p.xy = p.xy + p.vel * h
         self._t_step = float(t)
         self._t_sync = float(t)
+        self._truth = None
         self._unpack()
         self._giver = giver
         self._despawn(t)
@@ -467,11 +471,23 @@ class Crowd:
         return v * (cap / s) if s > cap else v
 
     # -- every physics step ---------------------------------------------------------------
-    def _display_xy(self, t: float) -> np.ndarray:
-        if not self._people:
-            return np.empty((0, 2))
-        h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
-        return np.array([p.xy + p.vel * h for p in self._people.values()])
+    def _truth_arrays(self) -> tuple[np.ndarray, ...]:
+        """(ids, xy, vel, heights, slots) of everyone at the last `step`, read-only, built once
+        per step: the tracker reads them at every sample and the trial at every control step."""
+        if self._truth is None:
+            people = list(self._people.values())
+            n = len(people)
+            arrays = (
+                np.array([p.pid for p in people], dtype=np.int64),
+                np.array([p.xy for p in people], dtype=float).reshape(n, 2),
+                np.array([p.vel for p in people], dtype=float).reshape(n, 2),
+                np.array([p.traits.height for p in people], dtype=float),
+                np.array([p.slot for p in people], dtype=np.int64),
+            )
+            for a in arrays:
+                a.flags.writeable = False
+            self._truth = arrays
+        return self._truth
 
     def _shoulder(self, p: _Person, xy: np.ndarray, flyer_xy: np.ndarray | None) -> np.ndarray:
         h = np.array([math.cos(p.yaw), math.sin(p.yaw)])
@@ -666,17 +682,11 @@ class Crowd:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(person_ids, xy (n,2), vel (n,2), heights, slots) of the people in the hall at time
         `t` within the current 10 Hz step (default: the last `sync_world`)."""
-        people = list(self._people.values())
-        n = len(people)
+        ids, xy, vel, heights, slots = self._truth_arrays()
         if t is None:
             t = self._t_sync if self._t_sync is not None else 0.0
-        return (
-            np.array([p.pid for p in people], dtype=np.int64),
-            self._display_xy(t).reshape(n, 2),
-            np.array([p.vel for p in people], dtype=float).reshape(n, 2),
-            np.array([p.traits.height for p in people], dtype=float),
-            np.array([p.slot for p in people], dtype=np.int64),
-        )
+        h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
+        return ids, xy + vel * h, vel, heights, slots
 
     def on_handover(self, slot: int, t: float) -> None:
         """The flyer reached the hand of the person in `slot`."""
