@@ -155,7 +155,7 @@ def main() -> None:
         print(f"  {name:30} {part:6.2f} s  {part / wall:4.0%}")
     rest = wall - warm - shown
     print(f"  {'controller, actuators, loop':30} {rest:6.2f} s  {rest / wall:4.0%}")
-    shared_pairs(loaded, world, args.trials, totals)
+    shared_pairs(loaded, world, args.trials, {**totals, "phys": phys})
     if args.skip_experiment:
         return
     for workers in (1, 2):
@@ -194,9 +194,10 @@ def shared_pairs(
     print(
         f"the same {2 * trials} trials without stopwatches: {alone:.2f} s wall alone, "
         f"{shared:.2f} s as pairs sharing their warm-up and pick-up ({cache.hits} shared, "
-        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over an "
-        f"empty hall ({solo['floor']:.2f} s): {alone / solo['floor']:.2f}x alone, "
-        f"{shared / solo['floor']:.2f}x shared"
+        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over the "
+        f"trials' own mj_step ({solo['phys']:.2f} s): {alone / solo['phys']:.2f}x alone, "
+        f"{shared / solo['phys']:.2f}x shared; over an empty hall ({solo['floor']:.2f} s): "
+        f"{alone / solo['floor']:.2f}x alone, {shared / solo['floor']:.2f}x shared"
     )
 
 
