@@ -20,7 +20,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -41,6 +41,11 @@ class Task:
 
 
 _WORKER: dict[str, Any] = {}
+T = TypeVar("T")
+
+
+def _trial_of(task: Any) -> int:
+    return int(task.trial)
 
 
 def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams | None) -> None:
@@ -48,11 +53,11 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
     _WORKER.update(scenario=scenario, seed=master_seed, params=params, world=None, prefixes=None)
 
 
-def groups(tasks: Iterable[Task]) -> list[list[Task]]:
-    """Consecutive tasks of the same trial index, as one job each."""
-    out: list[list[Task]] = []
+def groups(tasks: Iterable[T], trial: Callable[[T], int] = _trial_of) -> list[list[T]]:
+    """Consecutive tasks of the same trial index (`trial` of a task), as one job each."""
+    out: list[list[T]] = []
     for task in tasks:
-        if out and out[-1][0].trial == task.trial:
+        if out and trial(out[-1][0]) == trial(task):
             out[-1].append(task)
         else:
             out.append([task])

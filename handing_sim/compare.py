@@ -13,7 +13,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any
 
-from handing_sim.batch import ResultsFile
+from handing_sim.batch import ResultsFile, groups
 from handing_sim.errors import UserError
 from handing_sim.experiment import format_table, summarize
 from handing_sim.scenario import LoadedScenario
@@ -52,16 +52,25 @@ def run_episode(env: Any, policy: Any, trial: int, master_seed: int) -> dict[str
 
 def _init(loaded: LoadedScenario, master_seed: int) -> None:
     _WORKER.clear()
-    _WORKER.update(loaded=loaded, seed=master_seed, cache={})
+    _WORKER.update(loaded=loaded, seed=master_seed, cache={}, prefixes=None)
+
+
+def _episodes(group: list[tuple[str, int]]) -> list[dict[str, Any]]:
+    return [_episode(spec, trial) for spec, trial in group]
 
 
 def _episode(spec: str, trial: int) -> dict[str, Any]:
     from handing_sim import policies
     from handing_sim.envs import HandingEnv
+    from handing_sim.trial import PrefixCache
 
     cache = _WORKER["cache"]
+    if _WORKER["prefixes"] is None:
+        # The policies of episode k meet the same flow: the first one's warm-up and pick-up
+        # serve them all.
+        _WORKER["prefixes"] = PrefixCache()
     if spec not in cache:
-        env = HandingEnv(scenario=_WORKER["loaded"], condition=spec)
+        env = HandingEnv(scenario=_WORKER["loaded"], condition=spec, prefixes=_WORKER["prefixes"])
         policy = policies.load(spec, _WORKER["loaded"], env.action_space, seed=_WORKER["seed"])
         cache[spec] = (env, policy)
     env, policy = cache[spec]
@@ -84,20 +93,21 @@ def _records(
     with ProcessPoolExecutor(
         workers, mp_context=context, initializer=_init, initargs=(loaded, seed)
     ) as pool:
-        it = iter(tasks)
+        # One job per episode index: its policies run one after another in one worker.
+        it = iter(groups(tasks, lambda task: task[1]))
         futures: set[Future] = set()
         # Twice as many in flight as workers keeps both busy without queueing everything.
-        for spec, trial in it:
-            futures.add(pool.submit(_episode, spec, trial))
+        for job in it:
+            futures.add(pool.submit(_episodes, job))
             if len(futures) >= 2 * workers:
                 break
         while futures:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
             for fut in done:
-                yield fut.result()
+                yield from fut.result()
                 nxt = next(it, None)
                 if nxt is not None:
-                    futures.add(pool.submit(_episode, *nxt))
+                    futures.add(pool.submit(_episodes, nxt))
 
 
 def run_compare(

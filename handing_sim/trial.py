@@ -132,6 +132,22 @@ class TrialSession:
     """The simulated hall for one trial, stepped at the 10 Hz control rate by whoever acts for
     the robot (a registered controller in `run_trial`, a policy in the gym env)."""
 
+    # What a prefix carries (`prefix`, `resume`): the state the warm-up and pick-up change,
+    # besides the world's and the tracker's.
+    _SHARED = (
+        "crowd",
+        "monitor",
+        "rec",
+        "please",
+        "step_index",
+        "t",
+        "handover_t",
+        "handover_person",
+        "min_dist",
+        "contact_events",
+        "_touching",
+    )
+
     def __init__(
         self,
         scenario: Scenario,
@@ -198,6 +214,7 @@ class TrialSession:
         self.min_dist = math.inf
         self.contact_events: list[tuple[float, int, float]] = []
         self._touching: set[int] = set()
+        self._resumed = False  # started from another condition's prefix (`resume`)
         # The tracker's inputs, kept while a prefix is recorded (see `prefix`).
         self._tracker_inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] | None = None
 
@@ -222,9 +239,37 @@ class TrialSession:
         self.world.attach_flyer_to_clip()
 
     # -- the shared prefix ------------------------------------------------------------------
-    def record_prefix(self) -> None:
-        """Keep the tracker's inputs from now on, so that `prefix` can be taken later."""
+    def start(self, pickup_s: float, prefixes: PrefixCache | None = None) -> None:
+        """Warm-up and pick-up: run them, or, when `prefixes` holds this trial's (another
+        condition ran it with the same flow seed, pedestrian parameters, hall and giver),
+        start from where that one ended."""
+        if prefixes is None:
+            self.warm_up()
+            self.pick_up(pickup_s)
+            return
+        world, actuators = self.world, self.world.actuators
+        held = (self.scenario, self.params, world.geometry)
+        key = PrefixCache.key(
+            held,
+            (
+                world.n_pedestrians,
+                str(world.scene_path),
+                self.record["trial"],
+                self.record["master_seed"],
+                self.is_robot,
+                actuators.base_limits,
+                actuators.arm_speed_scale,
+                float(pickup_s),
+            ),
+        )
+        prefix = prefixes.get(key)
+        if prefix is not None:
+            self.resume(prefix)
+            return
         self._tracker_inputs = []
+        self.warm_up()
+        self.pick_up(pickup_s)
+        prefixes.put(key, held, self.prefix())
 
     def prefix(self) -> TrialPrefix:
         """The trial so far, for another condition of the same trial to start from (`resume`).
@@ -232,7 +277,7 @@ class TrialSession:
         the pick-up's duration, never on the controller; only the tracker's noise (seeded per
         condition) differs, so the tracker keeps no state here: its inputs are replayed."""
         if self._tracker_inputs is None:
-            raise RuntimeError("call record_prefix() before the first step")
+            raise RuntimeError("a prefix is taken by start(), which records the tracker's inputs")
         return TrialPrefix(
             self.world.snapshot(),
             self._copy_shared(self),
@@ -240,27 +285,15 @@ class TrialSession:
         )
 
     def resume(self, prefix: TrialPrefix) -> None:
-        """Continue from `prefix` (of the same trial, seed, pedestrian parameters, world and
-        robot configuration) as if this session had run the warm-up and pick-up itself."""
+        """Continue from `prefix` (of the same trial, seed, pedestrian parameters, hall and
+        robot configuration; the world may be another one built the same way) as if this
+        session had run the warm-up and pick-up itself."""
         self.world.restore(prefix.world)
         for name, value in self._copy_shared(prefix.state).items():
             setattr(self, name, value)
         for ts, ids, xy, heights in prefix.tracker_inputs:
             self.tracker.observe(ts, ids, xy, heights)
-
-    _SHARED = (
-        "crowd",
-        "monitor",
-        "rec",
-        "please",
-        "step_index",
-        "t",
-        "handover_t",
-        "handover_person",
-        "min_dist",
-        "contact_events",
-        "_touching",
-    )
+        self._resumed = True
 
     def _copy_shared(self, source: Any) -> dict[str, Any]:
         """A deep copy of the state a prefix carries (scenario and parameters stay shared: they
@@ -421,7 +454,11 @@ class TrialSession:
         record["bystander_deviation_m"] = round(deviation, 4)
         record["bystanders"] = n_bystanders
         record["events"] = {"please": [round(x, 2) for x in self.please]}
-        record["timing"] = {"wall_s": round(time.perf_counter() - self.wall0, 3)}
+        record["timing"] = {
+            "wall_s": round(time.perf_counter() - self.wall0, 3),
+            # wall_s leaves out a warm-up and pick-up this trial took from another condition's.
+            "shared_prefix": self._resumed,
+        }
         self.arrays = arrays
         return record
 
@@ -438,7 +475,8 @@ class TrialPrefix:
 class PrefixCache:
     """The last trial's prefix, for the next condition of the same trial (common random
     numbers: every condition of trial k shares its flow seed, so its warm-up and pick-up too).
-    A batch worker keeps one and runs the conditions of a trial one after another."""
+    A batch worker keeps one and runs the conditions of a trial one after another; so does a
+    `compare` worker for the policies' envs."""
 
     def __init__(self) -> None:
         self._key: tuple[Any, ...] | None = None
@@ -519,9 +557,9 @@ def run_trial(
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Run one trial; returns (record, recording arrays). Physics trouble gives a record with
     status "failed" and its reason; it never raises for it. `on_step` is called after every
-    10 Hz step of the interaction phase (e.g. to render video frames). With `prefixes` (and a
-    `world` that stays the same), a trial whose warm-up and pick-up the previous call already
-    ran starts from where that one's ended: the same record, bit for bit, at less cost."""
+    10 Hz step of the interaction phase (e.g. to render video frames). With `prefixes`, a trial
+    whose warm-up and pick-up the previous call already ran starts from where that one's ended
+    (`TrialSession.start`): the same record, bit for bit, at less cost."""
     controller = make_controller(condition, scenario.controller)
     session = TrialSession(
         scenario,
@@ -536,31 +574,8 @@ def run_trial(
     )
     cfg = scenario.trial
     controller.reset(scenario.hall, session.home, np.random.default_rng(session.controller_seed))
-    pickup_s = float(controller.pickup_duration_s)
-    held = (scenario, params, world)
-    key = PrefixCache.key(
-        held,
-        (
-            trial,
-            master_seed,
-            controller.giver_is_robot,
-            controller.base_limits,
-            controller.arm_speed_scale,
-            pickup_s,
-        ),
-    )
-    shared = prefixes is not None and world is not None
     try:
-        prefix = prefixes.get(key) if shared else None
-        if prefix is not None:
-            session.resume(prefix)
-        else:
-            if shared:
-                session.record_prefix()
-            session.warm_up()
-            session.pick_up(pickup_s)
-            if shared:
-                prefixes.put(key, held, session.prefix())
+        session.start(float(controller.pickup_duration_s), prefixes)
         protocol = TrialProtocol(cfg, session.t)
         while True:
             command = controller.step(session.robot_state(), session.frame())

@@ -92,6 +92,7 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
 class WorldSnapshot:
     """A `World`'s state at one instant (`World.snapshot`)."""
 
+    sizes: tuple[int, ...]  # the model's, see World._sizes
     data: mujoco.MjData
     geoms: tuple[np.ndarray, ...]  # geom_size, geom_pos, geom_rbound, geom_aabb
     flyer_holder: int | None
@@ -426,6 +427,7 @@ class World:
         the flyer's holder and the actuators. `restore` returns to it exactly."""
         m = self.model
         return WorldSnapshot(
+            sizes=self._sizes(),
             data=copy.copy(self.data),
             geoms=tuple(a.copy() for a in (m.geom_size, m.geom_pos, m.geom_rbound, m.geom_aabb)),
             flyer_holder=self._flyer_holder,
@@ -437,8 +439,11 @@ class World:
         )
 
     def restore(self, snap: WorldSnapshot) -> None:
-        """Return to `snap` (from `snapshot` of this world, robot configured the same way);
-        stepping on from here is the same, bit for bit, as stepping on from there."""
+        """Return to `snap` (from `snapshot` of this world or of one built with the same
+        arguments, robot configured the same way); stepping on from here is the same, bit for
+        bit, as stepping on from there."""
+        if snap.sizes != self._sizes():
+            raise ValueError("world snapshot taken from a world of another model")
         if snap.arm_speed_scale != self.actuators.arm_speed_scale:
             raise ValueError("world snapshot taken with another arm speed scale")
         m = self.model
@@ -452,6 +457,10 @@ class World:
         self._ped_active[:] = snap.ped_active
         self._ped_height[:] = snap.ped_height
         self.actuators.set_state(snap.actuators)
+
+    def _sizes(self) -> tuple[int, ...]:
+        m = self.model
+        return (m.nq, m.nv, m.nu, m.na, m.nbody, m.ngeom, m.nsite, m.nmocap, m.nsensordata)
 
     def step(self, n: int = 1, plan: np.ndarray | None = None, flyer: bool = True) -> None:
         """Advance `n` physics steps with the actuators' setpoints `plan` (n rows, see

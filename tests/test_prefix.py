@@ -10,8 +10,10 @@ import copy
 import numpy as np
 import pytest
 
-from handing_sim import scenario
+from handing_sim import policies, scenario
 from handing_sim.batch import Task, groups
+from handing_sim.compare import run_episode
+from handing_sim.envs import HandingEnv
 from handing_sim.geometry import Geometry
 from handing_sim.pedestrians.crowd import Crowd
 from handing_sim.pedestrians.flows import FlowConfig
@@ -95,8 +97,9 @@ def test_a_trial_from_the_shared_prefix_is_the_trial(field, trial: int) -> None:
     cache = PrefixCache()
     run_trial(sc, "proposed", trial, 11, world=world, prefixes=cache)
     shared, shared_arrays = run_trial(sc, "frontal", trial, 11, world=world, prefixes=cache)
-    assert cache.hits == 1
+    assert cache.hits == 1 and shared["timing"]["shared_prefix"]
     alone, alone_arrays = run_trial(sc, "frontal", trial, 11, world=world)
+    assert not alone["timing"]["shared_prefix"]
     assert _strip(shared) == _strip(alone)
     assert shared_arrays.keys() == alone_arrays.keys()
     for name in alone_arrays:
@@ -121,3 +124,43 @@ def test_batch_jobs_group_the_conditions_of_a_trial() -> None:
         [("proposed", 3), ("frontal", 3), ("x", 3)],
     ]
     assert [t for job in jobs for t in job] == tasks
+
+
+def test_a_snapshot_restores_into_another_world_built_the_same_way() -> None:
+    a, b = World(n_pedestrians=3), World(n_pedestrians=3)
+    for w in (a, b):
+        w.reset()
+    a.activate_pedestrian(0, 1.7)
+    a.set_pedestrians(np.array([0]), np.array([[0.8, 0.0]]), np.array([3.1]), np.zeros((1, 3)))
+    a.actuators.apply(RobotCommand(v=0.5, omega=0.2, arm_extension=0.8))
+    a.step(50)
+    b.restore(a.snapshot())
+
+    def on(w: World) -> np.ndarray:
+        w.step(60)
+        return np.concatenate([w.data.qpos, w.data.qvel, w.data.mocap_pos.ravel()])
+
+    assert b.pedestrian_active(0) and b.pedestrian_height(0) == 1.7
+    assert np.array_equal(on(a), on(b))
+    with pytest.raises(ValueError, match="another model"):
+        World(n_pedestrians=4).restore(a.snapshot())
+
+
+def test_envs_sharing_a_cache_give_the_episodes_of_envs_alone() -> None:
+    """`handing-sim compare`'s workers: the policies of an episode reset their envs to the same
+    trial one after another, and the second starts from the first one's prefix."""
+    loaded = scenario.load()
+    cache = PrefixCache()
+
+    def episodes(prefixes: PrefixCache | None) -> list[dict]:
+        out = []
+        for spec in ("proposed", "frontal"):
+            env = HandingEnv(scenario=loaded, condition=spec, prefixes=prefixes)
+            policy = policies.load(spec, loaded, env.action_space, seed=5)
+            out.append(_strip(run_episode(env, policy, 2, 5)))
+            env.close()
+        return out
+
+    shared = episodes(cache)
+    assert cache.hits == 1
+    assert shared == episodes(None)

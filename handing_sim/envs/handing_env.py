@@ -28,7 +28,7 @@ from handing_sim.errors import PhysicsError, UserError
 from handing_sim.reactions import Reaction
 from handing_sim.robot.command import RobotCommand
 from handing_sim.tracks import Track, TrackFrame
-from handing_sim.trial import CONTROL_DT, TrialProtocol, TrialSession, coded_target
+from handing_sim.trial import CONTROL_DT, PrefixCache, TrialProtocol, TrialSession, coded_target
 
 # The gaze action: 0 looks straight ahead (no target), 1 keeps the current target (coasted
 # through a tracker dropout, as the controllers do), 2 + i looks at observation slot i.
@@ -186,6 +186,10 @@ class HandingEnv(gym.Env):
     | reward_weights | None (defaults) | RewardWeights, or a mapping of its fields         |
     | width, height  | 640, 480        | rgb_array frames are (height, width, 3) uint8     |
     | camera         | "top_down"      | top_down, tracking or robot_eye                   |
+    | prefixes       | None            | a `trial.PrefixCache` shared by envs that reset to|
+    |                |                 | the same trials in turn (policies compared on     |
+    |                |                 | common seeds): a reset to the trial another env   |
+    |                |                 | just reset to starts from its warm-up and pick-up |
 
     ## Version History
 
@@ -205,6 +209,7 @@ class HandingEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera: str = "top_down",
+        prefixes: PrefixCache | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
@@ -281,6 +286,7 @@ class HandingEnv(gym.Env):
         self._lost_timeout = decider.lost_timeout_s
         self._reidentify_radius = decider.reidentify_radius
         self._head_offset = self.scenario.controller.gesture.gaze_head_offset
+        self._prefixes = prefixes
         self._world: Any = None
         self._viewer: Any = None
         self._session: TrialSession | None = None
@@ -314,8 +320,7 @@ class HandingEnv(gym.Env):
         )
         self._world = session.world
         seq = session.controller_seed
-        session.warm_up()
-        session.pick_up(self._pickup_s)
+        session.start(self._pickup_s, self._prefixes)
         self._session = session
         self._frame = session.frame()
         self._protocol = TrialProtocol(session.scenario.trial, session.t)
