@@ -11,6 +11,7 @@ failed again, `status: "failed"`."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -55,13 +56,7 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
 
 def groups(tasks: Iterable[T], trial: Callable[[T], int] = _trial_of) -> list[list[T]]:
     """Consecutive tasks of the same trial index (`trial` of a task), as one job each."""
-    out: list[list[T]] = []
-    for task in tasks:
-        if out and trial(out[-1][0]) == trial(task):
-            out[-1].append(task)
-        else:
-            out.append([task])
-    return out
+    return [list(job) for _, job in itertools.groupby(tasks, key=trial)]
 
 
 def _run_group(group: list[Task], attempt: int) -> list[tuple[Task, dict, Any]]:
