@@ -1,13 +1,13 @@
 """The batch runner behind the experiment, givers, calibrate and sweep commands.
 
-Tasks are (condition, trial index); each worker process keeps one MuJoCo world (built once per
-worker, reset per trial). The conditions of one trial go to the same worker as one job, one
-after another: they share the trial's flow seed, so the later ones start from the first one's
-warm-up and pick-up (`trial.PrefixCache`) instead of simulating them again. Records stream
-back as jobs finish and are appended to `trials.jsonl` at once, so nothing finished is lost; a
-re-run on the same folder skips trials already recorded. A trial that raises, or whose worker
-dies, is retried once with the same seed; its single record then says `attempts` and, if it
-failed again, `status: "failed"`."""
+Tasks are (condition, trial index); each worker (a process, or a Ray actor) keeps one MuJoCo
+world (built once per worker, reset per trial). The conditions of one trial go to the same
+worker as one job, one after another: they share the trial's flow seed, so the later ones start
+from the first one's warm-up and pick-up (`trial.PrefixCache`) instead of simulating them
+again. Each trial's record streams back as it finishes and is appended to `trials.jsonl` at
+once, so nothing finished is lost; a re-run on the same folder skips trials already recorded. A
+trial that raises, or whose worker dies under it, is retried once with the same seed; its
+single record then says `attempts` and, if it failed again, `status: "failed"`."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import json
 import os
 import signal
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -57,10 +58,6 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
 def groups(tasks: Iterable[T], trial: Callable[[T], int] = _trial_of) -> list[list[T]]:
     """Consecutive tasks of the same trial index (`trial` of a task), as one job each."""
     return [list(job) for _, job in itertools.groupby(tasks, key=trial)]
-
-
-def _run_group(group: list[Task], attempt: int) -> list[tuple[Task, dict, Any]]:
-    return [_run(task, attempt) for task in group]
 
 
 def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.ndarray] | None]:
@@ -117,43 +114,97 @@ def _serial(tasks: list[Task], init: tuple, attempt: int) -> Iterator[tuple[Task
         yield _run(task, attempt)
 
 
+class Worker:
+    """Where a batch runs trials one after another, in the order given (which lets the
+    conditions of a trial share its prefix): a one-process pool, or a Ray actor. The scheduler
+    keeps the tasks given and not finished, in order (the first is the one running)."""
+
+    # What a future raises when the worker died under it.
+    died: tuple[type[BaseException], ...] = (BrokenProcessPool,)
+
+    def __init__(self, init: tuple) -> None:
+        self.init = init
+        self.tasks: deque[Task] = deque()
+        self.start()
+
+    def start(self) -> None:
+        self.pool = ProcessPoolExecutor(1, initializer=_init_pool_worker, initargs=self.init)
+
+    def submit(self, task: Task, attempt: int) -> Future:
+        return self.pool.submit(_run, task, attempt)
+
+    def stop(self, wait: bool = True) -> None:
+        self.pool.shutdown(wait=wait, cancel_futures=not wait)
+
+    def restart(self) -> None:
+        """A new worker in place of one that died."""
+        self.stop(wait=False)
+        self.tasks.clear()
+        self.start()
+
+
+def schedule(
+    tasks: list[Task], pool: list[Worker], attempt: int
+) -> Iterator[tuple[Task, dict, Any]]:
+    """Run `tasks` on `pool`, yielding each trial's result as it finishes. Each job (the
+    conditions of one trial) goes to one worker, and a worker gets its next job when it has
+    finished one (a few ms of waiting, against jobs of seconds; a second job queued on a worker
+    would leave the other idle at the end). When a worker dies, the trial it was running is
+    reported failed (and retried by the caller); the ones queued behind it never started and go
+    to the next free worker."""
+    jobs = iter(groups(tasks))
+    requeued: deque[list[Task]] = deque()
+    futures: dict[Future, tuple[Worker, Task]] = {}
+
+    def feed(worker: Worker) -> None:
+        """A job for `worker`, if it has none and any are left."""
+        if worker.tasks:
+            return
+        job = requeued.popleft() if requeued else next(jobs, None)
+        if job is None:
+            return
+        for task in job:
+            futures[worker.submit(task, attempt)] = (worker, task)
+            worker.tasks.append(task)
+
+    try:
+        for worker in pool:
+            feed(worker)
+        while futures:
+            done, _ = wait(futures, return_when=FIRST_COMPLETED)
+            for fut in done:
+                if fut not in futures:  # dropped with its dead worker's other tasks
+                    continue
+                worker, task = futures.pop(fut)
+                try:
+                    result = fut.result()
+                except worker.died as exc:
+                    running, *queued = worker.tasks
+                    for f in [f for f, (w, _) in futures.items() if w is worker]:
+                        del futures[f]
+                    yield failed_record(running, f"worker process died: {exc}", attempt)
+                    requeued.extendleft(reversed(groups(queued)))
+                    worker.restart()
+                    for other in pool:
+                        feed(other)
+                    continue
+                worker.tasks.remove(task)
+                yield result
+                feed(worker)
+    except BaseException:
+        # Ctrl-C or a closed generator: queued trials are dropped; the ones running finish
+        # (their records are lost, they run again on resume).
+        for worker in pool:
+            worker.stop(wait=False)
+        raise
+    for worker in pool:
+        worker.stop()
+
+
 def _process(
     tasks: list[Task], init: tuple, workers: int, attempt: int
 ) -> Iterator[tuple[Task, dict, Any]]:
-    pending = list(tasks)
-    while pending:
-        with ProcessPoolExecutor(workers, initializer=_init_pool_worker, initargs=init) as pool:
-            futures: dict[Future, list[Task]] = {}
-            it = iter(groups(pending))
-            # Keep twice as many jobs in flight as workers: the pool stays busy, and a broken
-            # pool loses only what was in flight.
-            for group in it:
-                futures[pool.submit(_run_group, group, attempt)] = group
-                if len(futures) >= 2 * workers:
-                    break
-            done_keys: set[tuple[str, int]] = set()
-            try:
-                while futures:
-                    done, _ = wait(futures, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        group = futures.pop(fut)
-                        yield from fut.result()
-                        done_keys.update(task.key for task in group)
-                        nxt = next(it, None)
-                        if nxt is not None:
-                            futures[pool.submit(_run_group, nxt, attempt)] = nxt
-                pending = []
-            except KeyboardInterrupt:
-                # Queued trials are dropped; the ones running finish (their records are lost,
-                # they run again on resume).
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-            except BrokenProcessPool as exc:
-                lost = [t for group in futures.values() for t in group]
-                for task in lost:
-                    yield failed_record(task, f"worker process died: {exc}", attempt)
-                    done_keys.add(task.key)
-                pending = [t for t in pending if t.key not in done_keys]
+    return schedule(tasks, [Worker(init) for _ in range(max(1, workers))], attempt)
 
 
 def failed_record(task: Task, reason: str, attempt: int) -> tuple[Task, dict[str, Any], None]:
@@ -198,7 +249,7 @@ def run_tasks(
         from handing_sim.ray_backend import run_ray
 
         def runner(ts: list[Task], attempt: int) -> Iterator:
-            return run_ray(groups(ts), init, workers, attempt, address, _run_remote)
+            return run_ray(ts, init, workers, attempt, address)
 
     retry: list[Task] = []
     for task, record, arrays in runner(tasks, 1):
@@ -211,12 +262,12 @@ def run_tasks(
             yield task, record, arrays
 
 
-def _run_remote(group: list[Task], attempt: int, init: tuple) -> list[tuple[Task, dict, Any]]:
-    """Entry point for remote backends: initialise this process once, then run a job."""
+def run_in_process(task: Task, attempt: int, init: tuple) -> tuple[Task, dict, Any]:
+    """Entry point for remote backends: initialise this process once, then run a trial."""
     if _WORKER.get("init") != init:
         _init_worker(*init)
         _WORKER["init"] = init
-    return _run_group(group, attempt)
+    return _run(task, attempt)
 
 
 class ResultsFile:

@@ -9,11 +9,11 @@ import json
 import multiprocessing
 import os
 from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from handing_sim.batch import ResultsFile, groups
+from handing_sim.batch import ResultsFile, Task, Worker, schedule
 from handing_sim.errors import UserError
 from handing_sim.experiment import format_table, summarize
 from handing_sim.scenario import LoadedScenario
@@ -55,8 +55,24 @@ def _init(loaded: LoadedScenario, master_seed: int) -> None:
     _WORKER.update(loaded=loaded, seed=master_seed, cache={}, prefixes=None)
 
 
-def _episodes(group: list[tuple[str, int]]) -> list[dict[str, Any]]:
-    return [_episode(spec, trial) for spec, trial in group]
+def _episode_task(task: Task, attempt: int) -> tuple[Task, dict[str, Any], None]:
+    return task, _episode(task.condition, task.trial), None
+
+
+class _EpisodeWorker(Worker):
+    """A spawned, not forked, process: a user's policy may hold threads (torch, OpenMP) that a
+    forked child inherits locked."""
+
+    def start(self) -> None:
+        self.pool = ProcessPoolExecutor(
+            1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init,
+            initargs=self.init,
+        )
+
+    def submit(self, task: Task, attempt: int) -> Future:
+        return self.pool.submit(_episode_task, task, attempt)
 
 
 def _episode(spec: str, trial: int) -> dict[str, Any]:
@@ -87,27 +103,11 @@ def _records(
         for spec, trial in tasks:
             yield _episode(spec, trial)
         return
-    # Spawned, not forked, workers: a user's policy may hold threads (torch, OpenMP) that a
-    # forked child inherits locked.
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(
-        workers, mp_context=context, initializer=_init, initargs=(loaded, seed)
-    ) as pool:
-        # One job per episode index: its policies run one after another in one worker.
-        it = iter(groups(tasks, lambda task: task[1]))
-        futures: set[Future] = set()
-        # Twice as many in flight as workers keeps both busy without queueing everything.
-        for job in it:
-            futures.add(pool.submit(_episodes, job))
-            if len(futures) >= 2 * workers:
-                break
-        while futures:
-            done, futures = wait(futures, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield from fut.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    futures.add(pool.submit(_episodes, nxt))
+    # Episode k of every policy goes to one worker, whose envs share its warm-up and pick-up.
+    pool = [_EpisodeWorker((loaded, seed)) for _ in range(workers)]
+    jobs = [Task(spec, trial) for spec, trial in tasks]
+    for _, record, _ in schedule(jobs, pool, 1):
+        yield record
 
 
 def run_compare(

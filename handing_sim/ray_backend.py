@@ -1,26 +1,24 @@
-"""The Ray backend of the batch runner (optional extra `ray`): trials run as Ray tasks on a
-local Ray started here or on an existing cluster given by `--address`. Each Ray worker process
-keeps its own world between tasks (the batch module's worker cache), as the process pool does."""
+"""The Ray backend of the batch runner (optional extra `ray`): trials run on Ray actors, one
+per worker, on a local Ray started here or on an existing cluster given by `--address`. The
+batch module's scheduler gives each actor the conditions of a trial one after another, and
+each actor process keeps its world and the shared prefix between trials, as a pool process
+does."""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 from handing_sim.errors import UserError
 
 
 def run_ray(
-    jobs: list[list[Any]],
-    init: tuple,
-    workers: int,
-    attempt: int,
-    address: str | None,
-    run_remote: Callable[[list[Any], int, tuple], list[tuple]],
+    tasks: list[Any], init: tuple, workers: int, attempt: int, address: str | None
 ) -> Iterator[tuple[Any, dict, Any]]:
-    """Yield (task, record, arrays) as Ray tasks (one job of tasks each) finish."""
-    from handing_sim.batch import failed_record
+    """Yield (task, record, arrays) as trials finish, on `workers` Ray actors (one process
+    each, keeping its world and the shared prefix between tasks, as a pool process does)."""
+    from handing_sim.batch import Worker, run_in_process, schedule
 
     try:
         import ray
@@ -38,20 +36,28 @@ def run_ray(
             # trials ~10x slower than the process pool. A local Ray here is ours to run.
             os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+
+    @ray.remote(num_cpus=1, max_restarts=0)
+    class Runner:
+        def run(self, task: Any, attempt: int, init: Any) -> tuple:
+            return run_in_process(task, attempt, init)
+
+    class RayWorker(Worker):
+        # A dead actor, or a task that raised outside the trial (which the trial never does).
+        died = (Exception,)
+
+        def start(self) -> None:
+            self.actor = Runner.remote()  # type: ignore[attr-defined]
+
+        def submit(self, task: Any, attempt: int) -> Any:
+            return self.actor.run.remote(task, attempt, init_ref).future()
+
+        def stop(self, wait: bool = True) -> None:
+            ray.kill(self.actor)
+
     try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(run_remote)
         init_ref = ray.put(init)
-        pending = {remote.remote(job, attempt, init_ref): job for job in jobs}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            ref = done[0]
-            job = pending.pop(ref)
-            try:
-                results = ray.get(ref)
-            except Exception as exc:  # the job's worker died or raised outside the trial
-                reason = f"ray task failed: {type(exc).__name__}: {exc}"
-                results = [failed_record(task, reason, attempt) for task in job]
-            yield from results
+        yield from schedule(tasks, [RayWorker(init) for _ in range(max(1, workers))], attempt)
     finally:
         if started_here:
             ray.shutdown()

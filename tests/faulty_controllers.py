@@ -1,6 +1,8 @@
 """User controllers that fail, for the batch runner's fault tests (named as
 `faulty_controllers:raising` on the command line, tests/ being on sys.path)."""
 
+import os
+
 from handing_sim.control.registry import make_controller
 
 
@@ -17,3 +19,12 @@ class _Raising:
 
 def raising(params):
     return _Raising(make_controller("proposed", params))
+
+
+class _Dying(_Raising):
+    def step(self, state, frame):
+        os._exit(3)  # the worker process dies mid-trial, as on a segfault or the OOM killer
+
+
+def dying(params):
+    return _Dying(make_controller("proposed", params))

@@ -42,3 +42,23 @@ def test_a_raising_trial_is_retried_once_and_recorded_failed():
     assert bad["status"] == "failed" and bad["attempts"] == 2
     assert "exploded on purpose" in bad["reason"]
     assert good["status"] in ("ok", "no_target") and good["attempts"] == 1
+
+
+def test_a_dying_worker_costs_only_its_unfinished_trials():
+    """The trial that kills its worker is retried once and recorded failed; the trial of the
+    same job that finished before it keeps its record (each trial comes back on its own), and
+    trials queued behind it on that worker, never started, run elsewhere at their first
+    attempt."""
+    tasks = [
+        Task("frontal", 0),
+        Task("faulty_controllers:dying", 0),
+        Task("proposed", 1),
+        Task("frontal", 1),
+    ]
+    rows = {(r["condition"], r["trial"]): r for r in records("process", 2, tasks)}
+    assert len(rows) == 4
+    dead = rows[("faulty_controllers:dying", 0)]
+    assert dead["status"] == "failed" and dead["attempts"] == 2
+    assert "worker process died" in dead["reason"]
+    for key in (("frontal", 0), ("proposed", 1), ("frontal", 1)):
+        assert rows[key]["status"] in ("ok", "no_target") and rows[key]["attempts"] == 1
