@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import operator
 import os
 import signal
 import traceback
@@ -22,7 +23,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -43,11 +44,6 @@ class Task:
 
 
 _WORKER: dict[str, Any] = {}
-T = TypeVar("T")
-
-
-def _trial_of(task: Any) -> int:
-    return int(task.trial)
 
 
 def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams | None) -> None:
@@ -55,9 +51,9 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
     _WORKER.update(scenario=scenario, seed=master_seed, params=params, world=None, prefixes=None)
 
 
-def groups(tasks: Iterable[T], trial: Callable[[T], int] = _trial_of) -> list[list[T]]:
-    """Consecutive tasks of the same trial index (`trial` of a task), as one job each."""
-    return [list(job) for _, job in itertools.groupby(tasks, key=trial)]
+def groups(tasks: Iterable[Task]) -> list[list[Task]]:
+    """Consecutive tasks of the same trial index, as one job each."""
+    return [list(job) for _, job in itertools.groupby(tasks, key=operator.attrgetter("trial"))]
 
 
 def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.ndarray] | None]:

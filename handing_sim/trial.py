@@ -248,28 +248,25 @@ class TrialSession:
             self.pick_up(pickup_s)
             return
         world, actuators = self.world, self.world.actuators
-        held = (self.scenario, self.params, world.geometry)
-        key = PrefixCache.key(
-            held,
-            (
-                world.n_pedestrians,
-                str(world.scene_path),
-                self.record["trial"],
-                self.record["master_seed"],
-                self.is_robot,
-                actuators.base_limits,
-                actuators.arm_speed_scale,
-                float(pickup_s),
-            ),
+        shared = (self.scenario, self.params, world.geometry)
+        values = (
+            world.n_pedestrians,
+            str(world.scene_path),
+            self.record["trial"],
+            self.record["master_seed"],
+            self.is_robot,
+            actuators.base_limits,
+            actuators.arm_speed_scale,
+            float(pickup_s),
         )
-        prefix = prefixes.get(key)
+        prefix = prefixes.get(shared, values)
         if prefix is not None:
             self.resume(prefix)
             return
         self._tracker_inputs = []
         self.warm_up()
         self.pick_up(pickup_s)
-        prefixes.put(key, held, self.prefix())
+        prefixes.put(shared, values, self.prefix())
 
     def prefix(self) -> TrialPrefix:
         """The trial so far, for another condition of the same trial to start from (`resume`).
@@ -280,7 +277,7 @@ class TrialSession:
             raise RuntimeError("a prefix is taken by start(), which records the tracker's inputs")
         return TrialPrefix(
             self.world.snapshot(),
-            self._copy_shared(self),
+            self._copy_shared({name: getattr(self, name) for name in self._SHARED}),
             tuple(self._tracker_inputs),
         )
 
@@ -295,15 +292,10 @@ class TrialSession:
             self.tracker.observe(ts, ids, xy, heights)
         self._resumed = True
 
-    def _copy_shared(self, source: Any) -> dict[str, Any]:
-        """A deep copy of the state a prefix carries (scenario and parameters stay shared: they
-        are immutable)."""
-        state = (
-            source if isinstance(source, dict) else {n: getattr(source, n) for n in self._SHARED}
-        )
-        memo: dict[int, Any] = {
-            id(obj): obj for obj in (self.scenario, self.params, self.scenario.hall)
-        }
+    def _copy_shared(self, state: dict[str, Any]) -> dict[str, Any]:
+        """A deep copy of the state a prefix carries (the scenario, its parts and the
+        parameters stay shared: they are immutable)."""
+        memo: dict[int, Any] = {id(obj): obj for obj in (self.scenario, self.params)}
         memo.update((id(v), v) for v in vars(self.scenario).values())
         return copy.deepcopy(state, memo)
 
@@ -479,23 +471,24 @@ class PrefixCache:
     `compare` worker for the policies' envs."""
 
     def __init__(self) -> None:
-        self._key: tuple[Any, ...] | None = None
-        self._held: tuple[Any, ...] = ()  # keeps the objects whose ids are in the key alive
+        self._shared: tuple[Any, ...] = ()
+        self._values: tuple[Any, ...] = ()
         self._prefix: TrialPrefix | None = None
         self.hits = 0
 
-    @staticmethod
-    def key(objects: tuple[Any, ...], values: tuple[Any, ...]) -> tuple[Any, ...]:
-        return (*(id(o) for o in objects), *values)
-
-    def get(self, key: tuple[Any, ...]) -> TrialPrefix | None:
-        if self._prefix is not None and key == self._key:
+    def get(self, shared: tuple[Any, ...], values: tuple[Any, ...]) -> TrialPrefix | None:
+        """The prefix stored for the same `shared` objects (by identity: scenario, parameters,
+        hall) and equal `values` (trial, seed, giver, ...), else None."""
+        same = len(shared) == len(self._shared) and all(
+            a is b for a, b in zip(shared, self._shared, strict=True)
+        )
+        if self._prefix is not None and same and values == self._values:
             self.hits += 1
             return self._prefix
         return None
 
-    def put(self, key: tuple[Any, ...], held: tuple[Any, ...], prefix: TrialPrefix) -> None:
-        self._key, self._held, self._prefix = key, held, prefix
+    def put(self, shared: tuple[Any, ...], values: tuple[Any, ...], prefix: TrialPrefix) -> None:
+        self._shared, self._values, self._prefix = shared, values, prefix
 
 
 class TrialProtocol:

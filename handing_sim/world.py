@@ -88,18 +88,21 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
     return q
 
 
+# The model fields activate_pedestrian changes (a trial's only edits to the model).
+_SHAPE_FIELDS = ("geom_size", "geom_pos", "geom_rbound", "geom_aabb")
+
+
 @dataclass(frozen=True)
 class WorldSnapshot:
     """A `World`'s state at one instant (`World.snapshot`)."""
 
     sizes: tuple[int, ...]  # the model's, see World._sizes
     data: mujoco.MjData
-    geoms: tuple[np.ndarray, ...]  # geom_size, geom_pos, geom_rbound, geom_aabb
+    geoms: tuple[np.ndarray, ...]  # the model's _SHAPE_FIELDS
     flyer_holder: int | None
     warnings: int
     ped_active: np.ndarray
     ped_height: np.ndarray
-    arm_speed_scale: float
     actuators: dict[str, Any]
 
 
@@ -429,12 +432,11 @@ class World:
         return WorldSnapshot(
             sizes=self._sizes(),
             data=copy.copy(self.data),
-            geoms=tuple(a.copy() for a in (m.geom_size, m.geom_pos, m.geom_rbound, m.geom_aabb)),
+            geoms=tuple(getattr(m, name).copy() for name in _SHAPE_FIELDS),
             flyer_holder=self._flyer_holder,
             warnings=self._warnings,
             ped_active=self._ped_active.copy(),
             ped_height=self._ped_height.copy(),
-            arm_speed_scale=self.actuators.arm_speed_scale,
             actuators=self.actuators.state(),
         )
 
@@ -444,14 +446,10 @@ class World:
         bit, as stepping on from there."""
         if snap.sizes != self._sizes():
             raise ValueError("world snapshot taken from a world of another model")
-        if snap.arm_speed_scale != self.actuators.arm_speed_scale:
-            raise ValueError("world snapshot taken with another arm speed scale")
         m = self.model
         mujoco.mj_copyData(self.data, m, snap.data)
-        for dst, src in zip(
-            (m.geom_size, m.geom_pos, m.geom_rbound, m.geom_aabb), snap.geoms, strict=True
-        ):
-            dst[:] = src
+        for name, src in zip(_SHAPE_FIELDS, snap.geoms, strict=True):
+            getattr(m, name)[:] = src
         self._flyer_holder = snap.flyer_holder
         self._warnings = snap.warnings
         self._ped_active[:] = snap.ped_active

@@ -177,7 +177,6 @@ class Crowd:
         )
         person.hand = self._rest_hand(person)
         self._unpack()
-        self._truth = None
         self._people[pid] = person
         self._by_slot[slot] = pid
         self.log[pid] = record
@@ -258,7 +257,6 @@ class Crowd:
         ]
         for pid in gone:
             self._unpack()
-            self._truth = None
             p = self._people.pop(pid)
             p.mind.record.left_t = t
             self._loco.remove(p.agent)
@@ -282,7 +280,6 @@ class Crowd:
                 p.xy = p.xy + p.vel * h
         self._t_step = float(t)
         self._t_sync = float(t)
-        self._truth = None
         self._unpack()
         self._giver = giver
         self._despawn(t)
@@ -471,6 +468,10 @@ class Crowd:
         return v * (cap / s) if s > cap else v
 
     # -- every physics step ---------------------------------------------------------------
+    def _since_step(self, t: float) -> float:
+        """How far (s) into the current 10 Hz step `t` is, for positions between steps."""
+        return 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
+
     def _truth_arrays(self) -> tuple[np.ndarray, ...]:
         """(ids, xy, vel, heights, slots) of everyone at the last `step`, read-only, built once
         per step: the tracker reads them at every sample and the trial at every control step."""
@@ -538,12 +539,14 @@ class Crowd:
         return self._pack
 
     def _unpack(self) -> None:
-        """Write the packed hands back to the people (before the pack is rebuilt or read)."""
+        """Write the packed hands back to the people (before the pack is rebuilt or read), and
+        drop the pack and the ground-truth arrays: the people are about to change."""
         pk = self._pack
         if pk is not None:
             for p, hand in zip(pk.people, pk.hands, strict=True):
                 p.hand = hand.copy()
         self._pack = None
+        self._truth = None
 
     def physics_rows(
         self,
@@ -594,7 +597,7 @@ class Crowd:
         pk = self._packed(world)
         sub = self._subset(pk, rows)
         sel, m, points = sub.sel, len(sub.xy), sub.points
-        h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
+        h = self._since_step(t)
         # Bodies in the first m rows of `points` (on the floor), hands in the last m.
         xy = points[:m, :2]
         xy[:] = sub.xy + sub.vel * h
@@ -685,8 +688,7 @@ class Crowd:
         ids, xy, vel, heights, slots = self._truth_arrays()
         if t is None:
             t = self._t_sync if self._t_sync is not None else 0.0
-        h = 0.0 if self._t_step is None else min(max(t - self._t_step, 0.0), self.dt)
-        return ids, xy + vel * h, vel, heights, slots
+        return ids, xy + vel * self._since_step(t), vel, heights, slots
 
     def on_handover(self, slot: int, t: float) -> None:
         """The flyer reached the hand of the person in `slot`."""

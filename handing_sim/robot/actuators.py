@@ -82,6 +82,7 @@ class Actuators:
         """What `apply` and `plan` have changed since `reset` (for `World.snapshot`)."""
         return {
             "base": copy.copy(self.base),
+            "arm_speed_scale": self.arm_speed_scale,
             "hand_height": self._hand_height,
             "handing": self._handing.copy(),
             "arm_target": self.arm_target.copy(),
@@ -93,6 +94,8 @@ class Actuators:
         base = state["base"]
         if not isinstance(base, BaseController) or base.limits != self.base.limits:
             raise ValueError("actuator state taken with other base limits")
+        if state["arm_speed_scale"] != self.arm_speed_scale:
+            raise ValueError("actuator state taken with another arm speed scale")
         self.base = copy.copy(base)
         self._hand_height = float(state["hand_height"])  # type: ignore[arg-type]
         self._handing = np.array(state["handing"])
