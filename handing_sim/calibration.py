@@ -3,14 +3,16 @@ the robot field-trial results are held out and never used).
 
 Objective: the binomial log-likelihood of Table 1's four totals, sum_s log Binom(k_s | n_s, p_s),
 where p_s is strategy s's success probability. Each evaluation runs the four strategies on the
-same seeds (common random numbers), so differences between evaluations are not differences of
-luck. Evaluations are placed by optuna: by default a scrambled Sobol design over the prior box
-(QMCSampler; space-filling, so the emulator sees the whole box), or its TPE optimiser
-(`--sampler tpe`). Optuna's SQLite storage records each evaluation as it finishes, so a re-run
-with the same --out continues where it stopped. The estimate reads all evaluations through the
-emulator (`handing_sim.emulator`): the fitted values maximise Table 1's likelihood under it, and
-a bootstrap gives each parameter's spread. A single noisy evaluation (40 trials per strategy has
-a standard error of ~7 points) never decides the fit on its own."""
+same flows (common random numbers: the strategies differ only by what the giver does), and
+every evaluation on flows of its own (`seeding.evaluation_seed`): the emulator's level is then
+an average over all evaluations' people, not the luck of one set of flows that every
+evaluation would share. Evaluations are placed by optuna: by default a scrambled Sobol design
+over the prior box (QMCSampler; space-filling, so the emulator sees the whole box), or its TPE
+optimiser (`--sampler tpe`). Optuna's SQLite storage records each evaluation as it finishes,
+so a re-run with the same --out and settings continues where it stopped. The estimate reads all
+evaluations through the emulator (`handing_sim.emulator`): the fitted values maximise Table 1's
+likelihood under it, and a bootstrap gives each parameter's spread. A single noisy evaluation
+(40 trials per strategy has a standard error of ~7 points) never decides the fit on its own."""
 
 from __future__ import annotations
 
@@ -24,15 +26,21 @@ from typing import Any
 import numpy as np
 
 from handing_sim import __version__, emulator
+from handing_sim.errors import UserError
 from handing_sim.givers import STRATEGIES, observed_table, simulate
 from handing_sim.pedestrians.calibrated import PRIORS
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.scenario import LoadedScenario
+from handing_sim.seeding import evaluation_seed
 from handing_sim.stats import binomial_log_likelihood
 
 # Bootstrap refits behind each parameter's spread: 200 put the 2.5 and 97.5 percentiles
 # within about a percentile point of where more replicates would.
 BOOTSTRAP_REPLICATES = 200
+
+# How a design draws its evaluations' flows, stored with the study's settings: a study whose
+# evaluations drew them otherwise (all on the master seed's flows, before this) is not resumed.
+SEEDING = "per-evaluation flows (seeding.evaluation_seed)"
 
 
 def log_likelihood(simulated: dict[str, tuple[int, int]]) -> float:
@@ -91,15 +99,32 @@ def calibrate(
         sampler=chosen,
         load_if_exists=True,
     )
+    design = {
+        "seeding": SEEDING,
+        "seed": seed,
+        "trials_per_strategy": trials_per_strategy,
+        "scenario_sha256": loaded.sha256,
+    }
+    if study.trials:
+        stored = study.user_attrs.get("design", {})
+        for key, value in design.items():
+            if stored.get(key) != value:
+                raise UserError(
+                    f"{out / 'calibration.db'}: design {key} is {stored.get(key)!r}, this run's "
+                    f"is {value!r}; continue with the same settings or use a new --out"
+                )
     study.set_user_attr("sampler", sampler)
+    study.set_user_attr("design", design)
 
     def objective(trial: optuna.Trial) -> float:
         values = {name: trial.suggest_float(name, *PRIORS[name]) for name in names}
+        flows = evaluation_seed(seed, trial.number)
         rows = simulate(
-            loaded, trials_per_strategy, seed, base.with_values(values), workers, backend
+            loaded, trials_per_strategy, flows, base.with_values(values), workers, backend
         )
         counts = received_counts(rows)
         trial.set_user_attr("counts", {s: list(c) for s, c in counts.items()})
+        trial.set_user_attr("seed", flows)
         ll = log_likelihood(counts)
         if progress:
             ratios = " ".join(f"{k}/{n}" for k, n in counts.values())
@@ -120,6 +145,17 @@ def evaluations_of(study: Any) -> list[emulator.Evaluation]:
         emulator.Evaluation(
             dict(t.params), {s: (int(c[0]), int(c[1])) for s, c in t.user_attrs["counts"].items()}
         )
+        for t in study.trials
+        if t.state == optuna.trial.TrialState.COMPLETE
+    ]
+
+
+def _flow_seeds(study: Any) -> list[int]:
+    """The master seed of each completed evaluation's flows, in `evaluations_of` order."""
+    import optuna
+
+    return [
+        int(t.user_attrs["seed"])
         for t in study.trials
         if t.state == optuna.trial.TrialState.COMPLETE
     ]
@@ -215,6 +251,7 @@ def write_results(
                 f"--sampler {study.user_attrs.get('sampler', 'sobol')}"
             ),
             "seed": seed,
+            "seeding": SEEDING,
             "scenario": loaded.scenario.name,
             "scenario_sha256": loaded.sha256,
             "date": _dt.date.today().isoformat(),
@@ -223,8 +260,8 @@ def write_results(
     }
     (out / "calibrated_params.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     history = [
-        {"params": dict(e.values), "counts": {s: list(c) for s, c in e.counts.items()}}
-        for e in evaluations
+        {"params": dict(e.values), "counts": {s: list(c) for s, c in e.counts.items()}, "seed": f}
+        for e, f in zip(evaluations, _flow_seeds(study), strict=True)
     ]
     (out / "calibration_history.json").write_text(json.dumps(history, indent=2) + "\n")
     return result
