@@ -46,7 +46,8 @@ def main() -> None:
     loaded = scenario.load("giver_study")
     observed = givers.observed_table()
     most = max(o.trials for o in observed.values())
-    # The design ran on --seed 1's streams; these observations use their own master seed.
+    # The design's evaluations ran on flows derived per evaluation (seeding.evaluation_seed);
+    # these observations run on a master seed of their own.
     rows = givers.simulate(
         loaded, most, args.seed + 1000, PedestrianParams().with_values(TRUTH), args.workers
     )

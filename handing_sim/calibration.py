@@ -38,6 +38,9 @@ from handing_sim.stats import binomial_log_likelihood
 # within about a percentile point of where more replicates would.
 BOOTSTRAP_REPLICATES = 200
 
+# An interval end within this share of the box's width from its edge counts as at the edge.
+EDGE = 0.01
+
 # How a design draws its evaluations' flows, stored with the study's settings: a study whose
 # evaluations drew them otherwise (all on the master seed's flows, before this) is not resumed.
 SEEDING = "per-evaluation flows (seeding.evaluation_seed)"
@@ -189,12 +192,14 @@ def estimate(
     em = emulator.fit(evaluations, names, PRIORS)
     theta, ll = em.best(observed, rng)
     draws = emulator.bootstrap(evaluations, names, PRIORS, observed, replicates, rng)
-    spread, constrained = {}, {}
+    spread, constrained, edges = {}, {}, {}
     for i, name in enumerate(names):
         lo, hi = np.percentile(draws[:, i], [2.5, 97.5])
         spread[name] = [float(lo), float(hi)]
         plo, phi = PRIORS[name]
         constrained[name] = bool((hi - lo) <= 0.5 * (phi - plo))
+        # An interval that reaches an end of the box is cut there by the prior, not the data.
+        edges[name] = [bool(lo <= plo + EDGE * (phi - plo)), bool(hi >= phi - EDGE * (phi - plo))]
     return {
         "method": "quadratic-logit emulator over all evaluations (handing_sim.emulator)",
         "values": {n: float(v) for n, v in zip(names, theta, strict=True)},
@@ -205,9 +210,11 @@ def estimate(
             "evaluations resampled)"
         ),
         "well_constrained": constrained,
+        "interval_at_box_edge": edges,
         "bootstrap_draws": draws.round(4).tolist(),
         "predicted": em.predict(theta),
         "emulator_deviance": {s: [round(d, 2), dof] for s, (d, dof) in em.deviance.items()},
+        "emulator_fit_p": em.fit_p(),
         "best_evaluation": best_eval,
     }
 
@@ -235,7 +242,9 @@ def write_results(
         "spread": est["spread"],
         "spread_rule": est.get("spread_rule"),
         "well_constrained": est.get("well_constrained"),
+        "interval_at_box_edge": est.get("interval_at_box_edge"),
         "emulator_deviance": est.get("emulator_deviance"),
+        "emulator_fit_p": est.get("emulator_fit_p"),
         "best_evaluation": est["best_evaluation"],
         "bootstrap_names": names,
         "bootstrap_draws": est.get("bootstrap_draws"),
@@ -278,15 +287,24 @@ def format_calibration(result: dict[str, Any]) -> str:
         if result.get("spread"):
             lo, hi = result["spread"][name]
             well = "well" if result["well_constrained"][name] else "poorly"
-            cell = f"95% [{lo:.3f}, {hi:.3f}] ({well} constrained)"
+            at_edge = (result.get("interval_at_box_edge") or {}).get(name, (False, False))
+            cut = [side for side, at in zip(("below", "above"), at_edge, strict=True) if at]
+            edge = f"; cut by the box {' and '.join(cut)}" if cut else ""
+            cell = f"95% [{lo:.3f}, {hi:.3f}] ({well} constrained{edge})"
         else:
             cell = "no spread"
         lines.append(f"  {name:28} {value:7.3f}  {cell}  prior [{plo}, {phi}]")
+    deviance = result.get("emulator_deviance") or {}
+    fit_p = result.get("emulator_fit_p") or {}
     for s, v in result["fitted_vs_observed"].items():
         k, n = v["best_evaluation"]
         ko, no = v["observed"]
+        emulated = ""
+        if s in deviance and s in fit_p:
+            emulated = f"  emulator deviance {deviance[s][0]:.1f} on {deviance[s][1]} dof"
+            emulated += f" (p {fit_p[s]:.2f})"
         lines.append(
             f"  {s:34} predicted {v['predicted_ratio']:.0%}  best evaluation {k}/{n}  "
-            f"observed {ko}/{no} ({ko / no:.0%})"
+            f"observed {ko}/{no} ({ko / no:.0%}){emulated}"
         )
     return "\n".join(lines)

@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
+from scipy import optimize, special, stats
 
 RIDGE = 1e-2  # penalty on the non-intercept coefficients, in logit units squared
 STARTS = 8  # multi-start points of the likelihood maximisation over the prior box
@@ -45,6 +45,14 @@ class Emulator:
 
     def scale(self, theta: np.ndarray) -> np.ndarray:
         return 2.0 * (np.asarray(theta, dtype=float) - self.low) / (self.high - self.low) - 1.0
+
+    def fit_p(self) -> dict[str, float]:
+        """Per strategy, P(chi-square on its dof >= the residual deviance): whether the simulated
+        counts scatter around the fitted surface as binomial counts would. A small p: the
+        quadratic-logit form misses the simulator's response. Valid only when the evaluations
+        are independent draws (each on its own flows); evaluations sharing their flows scatter
+        less than binomial, which shows as p near 1."""
+        return {s: float(stats.chi2.sf(dev, dof)) for s, (dev, dof) in self.deviance.items()}
 
     def predict(self, theta: np.ndarray) -> dict[str, float]:
         """Success probability of each strategy at parameter vector theta (ordered as names)."""

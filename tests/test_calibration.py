@@ -1,5 +1,5 @@
 """Calibration: the objective on a hand-checked case, the pipeline end to end with resumption,
-and the calibrated-parameters file's validation."""
+the design's seeding, and the calibrated-parameters file's validation."""
 
 import json
 import math
@@ -12,6 +12,7 @@ from handing_sim.errors import UserError
 from handing_sim.givers import STRATEGIES, observed_table
 from handing_sim.pedestrians.calibrated import PRIORS, load_calibrated
 from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.seeding import evaluation_seed
 
 
 def test_observed_table_is_table_1():
@@ -58,6 +59,12 @@ def test_pipeline_runs_and_resumes(tmp_path):
     params, _ = load_calibrated(tmp_path / "calibrated_params.json")
     for name, value in written["values"].items():
         assert params.value(name) == pytest.approx(value)
+    # Each evaluation met its own flows, and the history says which.
+    history = json.loads((tmp_path / "calibration_history.json").read_text())
+    assert [h["seed"] for h in history] == [evaluation_seed(3, 0), evaluation_seed(3, 1)]
+    # Continuing under another master seed would mix two designs' flows: refused, by name.
+    with pytest.raises(UserError, match="design seed is 3, this run's is 4"):
+        calibrate(loaded, 3, 1, 4, tmp_path, workers=2, progress=False)
 
 
 def write(tmp_path, data):
@@ -97,3 +104,12 @@ def test_sensitivity_reads_the_bootstrap_columns_by_name(tmp_path):
     assert draws[1] == {"decision.beta_effort": 0.3, "decision.beta0": 1.2}
     with pytest.raises(UserError, match="spread: missing"):
         _spread(write(tmp_path, {"values": {}, "spread": None}))
+
+
+def test_evaluations_draw_distinct_flows():
+    """Evaluations of one design meet different people; the same evaluation of the same design
+    always the same ones; another master seed, other people again."""
+    seeds = [evaluation_seed(1, j) for j in range(200)]
+    assert len(set(seeds)) == 200
+    assert seeds == [evaluation_seed(1, j) for j in range(200)]
+    assert not set(seeds) & {evaluation_seed(2, j) for j in range(200)}

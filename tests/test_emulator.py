@@ -77,6 +77,20 @@ def test_best_and_bootstrap_bracket_the_truth():
     assert np.all(draws[:, 0] >= 0.0) and np.all(draws[:, 0] <= 2.0)  # inside the prior box
 
 
+def test_fit_p_tells_a_fitting_surface_from_a_missed_one():
+    """Counts from inside the emulator's family scatter like binomial counts around its fit;
+    a response with a cliff in it (success only above a = 1) is flagged."""
+    rng = np.random.default_rng(5)
+    p = emulator.fit(design(60, 100, rng), NAMES, PRIORS).fit_p()
+    assert min(p.values()) > 0.01
+    cliff = []
+    for _ in range(60):
+        theta = np.array([rng.uniform(0, 2), rng.uniform(-1, 1)])
+        counts = {"s": (int(rng.binomial(100, 0.9 if theta[0] > 1.0 else 0.1)), 100)}
+        cliff.append(emulator.Evaluation(dict(zip(NAMES, theta, strict=True)), counts))
+    assert emulator.fit(cliff, NAMES, PRIORS).fit_p()["s"] < 1e-6
+
+
 def test_too_few_evaluations_are_refused():
     evaluations = design(3, 20, np.random.default_rng(3))
     with pytest.raises(ValueError, match="at least 5 evaluations"):

@@ -9,7 +9,7 @@ from handing_sim import scenario
 from handing_sim.givers import STRATEGIES, givers_summary, simulate, table1_check
 
 TRIALS = 100  # per strategy: a simulated ratio's standard error of at most 0.05
-SEED = 20130624  # not the calibration's seed (1)
+SEED = 20130624  # flows no calibration evaluation met (seeding.evaluation_seed of seed 1)
 
 
 @pytest.mark.slow
