@@ -304,6 +304,13 @@ class ResultsFile:
 
 
 def save_recording(out: Path, task: Task, arrays: dict[str, np.ndarray]) -> None:
+    """Write a trial's tracks to trajectories/, whole or not at all: into a temporary file
+    renamed into place, so a run killed mid-write leaves no cut file for `report` to trip on.
+    Call it before the trial's record is appended: a record then always has its tracks."""
     folder = out / "trajectories"
     folder.mkdir(exist_ok=True)
-    np.savez_compressed(folder / f"{task.condition}_{task.trial:05d}.npz", **arrays)
+    path = folder / f"{task.condition}_{task.trial:05d}.npz"
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    tmp.replace(path)

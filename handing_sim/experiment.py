@@ -199,9 +199,9 @@ def run_experiment(
         for task, record, arrays in run_tasks(
             todo, loaded.scenario, seed, params, backend, workers, address
         ):
-            results.append(record)
             if save_trajectories and arrays is not None:
                 save_recording(out, task, arrays)
+            results.append(record)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(

@@ -187,6 +187,61 @@ def test_killed_run_resumes_to_the_same_summary(small_run, tmp_path):
     assert resumed["success_test"] == full["success_test"]
 
 
+def test_a_crash_while_saving_tracks_leaves_no_record_and_no_cut_file(
+    small_run, tmp_path, monkeypatch
+):
+    """Tracks are written whole before the record that points to them: a run that dies while
+    writing the second trial's tracks keeps one record and one whole file (no cut one for
+    `report` to fail on), and the re-run completes to the same summary."""
+    import numpy as np
+
+    from handing_sim import batch
+
+    _, full = small_run
+    real = np.savez_compressed
+    calls = []
+
+    def dying(file, **arrays):
+        calls.append(1)
+        if len(calls) == 2:
+            file.write(b"PK\x03\x04 cut")  # the start of a zip, then the process is gone
+            raise KeyboardInterrupt
+        real(file, **arrays)
+
+    monkeypatch.setattr(batch.np, "savez_compressed", dying)
+    loaded = scenario.load()
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(
+            loaded,
+            ("proposed", "frontal"),
+            3,
+            11,
+            tmp_path,
+            workers=1,
+            backend="serial",
+            progress=False,
+            save_trajectories=True,
+        )
+    assert len(_rows(tmp_path)) == 1
+    assert [p.suffix for p in (tmp_path / "trajectories").iterdir() if p.suffix == ".npz"] == [
+        ".npz"
+    ]
+    monkeypatch.setattr(batch.np, "savez_compressed", real)
+    resumed = run_experiment(
+        loaded,
+        ("proposed", "frontal"),
+        3,
+        11,
+        tmp_path,
+        workers=1,
+        backend="serial",
+        progress=False,
+        save_trajectories=True,
+    )
+    assert resumed["conditions"] == full["conditions"]
+    assert len(list((tmp_path / "trajectories").glob("*.npz"))) == 6
+
+
 def test_figures_are_written(small_run):
     from handing_sim import report
 
