@@ -5,11 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from handing_sim import coding
 from handing_sim.errors import UserError
-from handing_sim.report import load_rows
+from handing_sim.report import load_recording, load_rows
 from handing_sim.trial import observation
 
 
@@ -24,7 +22,7 @@ def recode_folder(out: Path) -> int:
         npz = folder / f"{r['condition']}_{r['trial']:05d}.npz"
         if r.get("status") != "ok" or r.get("target_person") is None or not npz.exists():
             continue
-        arrays = dict(np.load(npz))
+        arrays = load_recording(npz)
         received = r.get("t_handover") is not None and not r.get("received_by_other")
         obs = observation(
             arrays,

@@ -5,11 +5,13 @@ folder's files, so `handing-sim report DIR` rebuilds them without simulating."""
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from handing_sim.errors import UserError
 from handing_sim.geometry import Geometry
 from handing_sim.reactions import REACTIONS
 
@@ -104,7 +106,7 @@ def trajectories_figure(
             npz = out / "trajectories" / f"{cond}_{r['trial']:05d}.npz"
             if not npz.exists():
                 continue
-            arrays = dict(np.load(npz))
+            arrays = load_recording(npz)
             start = r.get("t_gazestart") or 0.0
             sel = arrays["t"] >= start
             robot = arrays["robot"][sel]
@@ -133,6 +135,18 @@ def write_figures(
     success_figure(summary, out / "success.png")
     reactions_figure(summary, out / "reactions.png")
     trajectories_figure(out, rows, geometry, out / "trajectories.png")
+
+
+def load_recording(path: Path) -> dict[str, np.ndarray]:
+    """A trial's saved tracks (trajectories/<condition>_<trial>.npz), or a UserError naming
+    the file when it cannot be read (cut by a crash of a version that wrote it in place)."""
+    try:
+        with np.load(path) as data:
+            return dict(data)
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+        raise UserError(
+            f"{path}: not a readable track file ({exc}); delete it to leave that trial's tracks out"
+        ) from None
 
 
 def load_rows(out: Path) -> list[dict[str, Any]]:

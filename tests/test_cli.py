@@ -83,6 +83,29 @@ def test_report_on_an_empty_folder_exits_2(tmp_path):
     assert proc.returncode == 2 and "trials.jsonl" in proc.stderr
 
 
+def test_a_cut_track_file_is_a_user_error_naming_it(tmp_path):
+    from handing_sim import scenario
+    from handing_sim.experiment import run_experiment
+
+    run_experiment(
+        scenario.load(),
+        ("proposed", "frontal"),
+        1,
+        3,
+        tmp_path,
+        workers=1,
+        backend="serial",
+        progress=False,
+        save_trajectories=True,
+    )
+    cut = tmp_path / "trajectories" / "proposed_00000.npz"
+    cut.write_bytes(cut.read_bytes()[:2000])
+    for command in ("report", "recode"):
+        proc = run_cli(command, str(tmp_path))
+        assert proc.returncode == 2, proc.stderr
+        assert str(cut) in proc.stderr and "Traceback" not in proc.stderr
+
+
 def test_givers_writes_the_table1_comparison(tmp_path):
     out = tmp_path / "givers"
     r = run_cli("givers", "--trials-per-strategy", "2", "--seed", "3", "--quiet", "--out", str(out))
