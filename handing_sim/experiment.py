@@ -4,6 +4,7 @@ per-condition tallies and the tests between the first two conditions."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import platform
@@ -15,12 +16,19 @@ from typing import Any
 
 from handing_sim import __version__
 from handing_sim.batch import ResultsFile, Task, run_tasks, save_recording
+from handing_sim.errors import UserError
+from handing_sim.pedestrians.calibrated import default_params
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.reactions import REACTIONS, Reaction
 from handing_sim.scenario import LoadedScenario
+from handing_sim.seeding import trial_seed_int
 from handing_sim.stats import cohen_kappa, compare_proportions, wilson_interval
 
 PACKAGES = ("mujoco", "numpy", "scipy", "gymnasium", "pyrvo", "matplotlib")
+
+# What a results folder's records were made with, written beside them: a resumed run must match
+# it, or its new records would be summarised with records of another run.
+RUN_FILE = "run.json"
 
 
 def tasks_for(conditions: Sequence[str], n: int) -> list[Task]:
@@ -161,6 +169,61 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def run_identity(
+    loaded: LoadedScenario, seed: int, params: PedestrianParams | None
+) -> dict[str, Any]:
+    """What every record of a run depends on besides the trial and the condition: the master
+    seed, the scenario (its file, and its values after any override, as a sweep makes them),
+    the pedestrian parameters (a hash of all their values: a new calibration changes it) and
+    the package version."""
+    values = {name: p.value for name, p in (params or default_params()).items()}
+
+    def digest(text: str) -> str:
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    return {
+        "seed": seed,
+        "scenario_sha256": loaded.sha256,
+        # Frozen dataclasses of plain values: their repr is the same in every process.
+        "scenario_values_sha256": digest(repr(loaded.scenario)),
+        "pedestrian_params_sha256": digest(json.dumps(values, sort_keys=True)),
+        "version": __version__,
+    }
+
+
+def claim_folder(
+    out: Path,
+    identity: dict[str, Any],
+    done: dict[tuple[str, int], dict[str, Any]],
+    loaded: LoadedScenario,
+) -> None:
+    """Refuse to add records to a folder whose records another run made; then write RUN_FILE.
+    A folder from before RUN_FILE is checked by its records' flow seeds."""
+    path = out / RUN_FILE
+    if path.exists():
+        try:
+            stored = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise UserError(f"{path}: not valid JSON ({exc})") from None
+        for key, value in identity.items():
+            if not isinstance(stored, dict) or stored.get(key) != value:
+                have = stored.get(key) if isinstance(stored, dict) else None
+                raise UserError(
+                    f"{path}: {key} is {have!r}, this run's is {value!r}: the folder holds "
+                    "another run's records; resume with the same settings or use a new --out"
+                )
+    else:
+        for (condition, k), row in sorted(done.items()):
+            want = trial_seed_int(loaded.scenario.name, k, identity["seed"])
+            if row.get("seed") != want:
+                raise UserError(
+                    f"{out / 'trials.jsonl'}: seed of {condition} trial {k} is "
+                    f"{row.get('seed')!r}, this run's is {want} (another --seed or scenario): "
+                    "use a new --out"
+                )
+    path.write_text(json.dumps(identity, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
 def run_experiment(
     loaded: LoadedScenario,
     conditions: Sequence[str],
@@ -177,9 +240,10 @@ def run_experiment(
     """Run (or resume) the experiment into `out`; returns the summary (also written)."""
     out.mkdir(parents=True, exist_ok=True)
     results = ResultsFile(out)
+    done = results.done()
+    claim_folder(out, run_identity(loaded, seed, params), done, loaded)
     if results.path.exists():
         results.rewrite_clean()
-    done = results.done()
     all_tasks = tasks_for(conditions, trials_per_condition)
     todo = [t for t in all_tasks if t.key not in done]
     if save_trajectories is None:

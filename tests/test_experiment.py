@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from handing_sim import scenario
 from handing_sim.experiment import run_experiment, summarize
+from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.reactions import REACTIONS
 
 TRIAL_FIELDS = {
@@ -240,6 +241,38 @@ def test_a_crash_while_saving_tracks_leaves_no_record_and_no_cut_file(
     )
     assert resumed["conditions"] == full["conditions"]
     assert len(list((tmp_path / "trajectories").glob("*.npz"))) == 6
+
+
+def test_a_folder_is_resumed_only_by_the_run_that_made_it(small_run, tmp_path):
+    """Records of another master seed, scenario or pedestrian parameters are never summarised
+    with this run's: the resume is refused by name, and the folder is left as it was."""
+    import shutil
+
+    from handing_sim.errors import UserError
+
+    out, _ = small_run
+    folder = tmp_path / "copy"
+    shutil.copytree(out, folder)
+    before = (folder / "trials.jsonl").read_text()
+    loaded = scenario.load()
+    with pytest.raises(UserError, match=r"run\.json: seed is 11, this run's is 12"):
+        run_experiment(loaded, ("proposed", "frontal"), 3, 12, folder, progress=False)
+    other = PedestrianParams().with_values({"decision.beta0": 0.0})
+    with pytest.raises(UserError, match="pedestrian_params_sha256"):
+        run_experiment(loaded, ("proposed", "frontal"), 3, 11, folder, params=other, progress=False)
+    busier = scenario.LoadedScenario(
+        loaded.scenario.override("pedestrians.rate_midday", 20.0),
+        loaded.path,
+        loaded.sha256,
+        loaded.text,
+    )
+    with pytest.raises(UserError, match="scenario_values_sha256"):
+        run_experiment(busier, ("proposed", "frontal"), 3, 11, folder, progress=False)
+    # A folder from before run.json: its records' flow seeds give another seed away.
+    (folder / "run.json").unlink()
+    with pytest.raises(UserError, match=r"trials\.jsonl: seed of frontal trial 0"):
+        run_experiment(loaded, ("proposed", "frontal"), 3, 12, folder, progress=False)
+    assert (folder / "trials.jsonl").read_text() == before
 
 
 def test_figures_are_written(small_run):
