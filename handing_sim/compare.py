@@ -15,7 +15,7 @@ from typing import Any
 
 from handing_sim.batch import ResultsFile, Task, Worker, schedule
 from handing_sim.errors import UserError
-from handing_sim.experiment import format_table, summarize
+from handing_sim.experiment import claim_folder, format_table, run_identity, summarize
 from handing_sim.scenario import LoadedScenario
 
 _WORKER: dict[str, Any] = {}
@@ -129,6 +129,7 @@ def run_compare(
     out.mkdir(parents=True, exist_ok=True)
     results = ResultsFile(out)
     done = results.done()
+    claim_folder(out, run_identity(loaded, seed, None), done, loaded)
     tasks = [(s, k) for k in range(episodes) for s in specs if (s, k) not in done]
     bar = None
     if progress:

@@ -203,3 +203,19 @@ def test_a_policy_used_as_a_plain_callable_acts_like_one_reset_with_info() -> No
         if term or trunc:
             break
     env.close()
+
+
+def test_compare_resumes_only_its_own_run(tmp_path) -> None:
+    """A compare folder takes no episodes of another master seed (they would be tallied with
+    its own): the resume is refused by name and the records are kept as they were."""
+    from handing_sim.compare import run_compare
+
+    loaded = scenario_io.load()
+    run_compare(loaded, ("random",), 1, 3, tmp_path, workers=1, progress=False)
+    before = (tmp_path / "trials.jsonl").read_text()
+    with pytest.raises(UserError, match="seed is 3, this run's is 4"):
+        run_compare(loaded, ("random",), 2, 4, tmp_path, workers=1, progress=False)
+    assert (tmp_path / "trials.jsonl").read_text() == before
+    again = run_compare(loaded, ("random",), 2, 3, tmp_path, workers=1, progress=False)
+    random = again["conditions"]["random"]
+    assert random["trials"] + random["no_target"] + random["failed"] == 2
