@@ -293,9 +293,9 @@ class ResultsFile:
             fh.flush()
             os.fsync(fh.fileno())
 
-    def rewrite_clean(self) -> None:
-        """Drop cut lines left by a crash, keeping one record per (condition, trial)."""
-        rows = self.done()
+    def rewrite_clean(self, rows: dict[tuple[str, int], dict[str, Any]]) -> None:
+        """Rewrite the file as `rows` (its `done()`): cut lines left by a crash dropped, one
+        record per (condition, trial)."""
         tmp = self.path.with_suffix(".tmp")
         with tmp.open("w", encoding="utf-8") as fh:
             for key in sorted(rows):

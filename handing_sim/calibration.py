@@ -140,27 +140,19 @@ def calibrate(
     return write_results(study, loaded, trials_per_strategy, seed, out)
 
 
-def evaluations_of(study: Any) -> list[emulator.Evaluation]:
-    """The study's completed evaluations as emulator inputs."""
+def _completed(study: Any) -> list[Any]:
     import optuna
 
+    return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def evaluations_of(study: Any) -> list[emulator.Evaluation]:
+    """The study's completed evaluations as emulator inputs."""
     return [
         emulator.Evaluation(
             dict(t.params), {s: (int(c[0]), int(c[1])) for s, c in t.user_attrs["counts"].items()}
         )
-        for t in study.trials
-        if t.state == optuna.trial.TrialState.COMPLETE
-    ]
-
-
-def _flow_seeds(study: Any) -> list[int]:
-    """The master seed of each completed evaluation's flows, in `evaluations_of` order."""
-    import optuna
-
-    return [
-        int(t.user_attrs["seed"])
-        for t in study.trials
-        if t.state == optuna.trial.TrialState.COMPLETE
+        for t in _completed(study)
     ]
 
 
@@ -269,8 +261,8 @@ def write_results(
     }
     (out / "calibrated_params.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     history = [
-        {"params": dict(e.values), "counts": {s: list(c) for s, c in e.counts.items()}, "seed": f}
-        for e, f in zip(evaluations, _flow_seeds(study), strict=True)
+        {"params": dict(t.params), "counts": t.user_attrs["counts"], "seed": t.user_attrs["seed"]}
+        for t in _completed(study)
     ]
     (out / "calibration_history.json").write_text(json.dumps(history, indent=2) + "\n")
     return result

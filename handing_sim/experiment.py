@@ -243,7 +243,7 @@ def run_experiment(
     done = results.done()
     claim_folder(out, run_identity(loaded, seed, params), done, loaded)
     if results.path.exists():
-        results.rewrite_clean()
+        results.rewrite_clean(done)
     all_tasks = tasks_for(conditions, trials_per_condition)
     todo = [t for t in all_tasks if t.key not in done]
     if save_trajectories is None:

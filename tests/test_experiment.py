@@ -209,11 +209,9 @@ def test_a_crash_while_saving_tracks_leaves_no_record_and_no_cut_file(
             raise KeyboardInterrupt
         real(file, **arrays)
 
-    monkeypatch.setattr(batch.np, "savez_compressed", dying)
-    loaded = scenario.load()
-    with pytest.raises(KeyboardInterrupt):
-        run_experiment(
-            loaded,
+    def run():
+        return run_experiment(
+            scenario.load(),
             ("proposed", "frontal"),
             3,
             11,
@@ -223,22 +221,14 @@ def test_a_crash_while_saving_tracks_leaves_no_record_and_no_cut_file(
             progress=False,
             save_trajectories=True,
         )
+
+    monkeypatch.setattr(batch.np, "savez_compressed", dying)
+    with pytest.raises(KeyboardInterrupt):
+        run()
     assert len(_rows(tmp_path)) == 1
-    assert [p.suffix for p in (tmp_path / "trajectories").iterdir() if p.suffix == ".npz"] == [
-        ".npz"
-    ]
+    assert len(list((tmp_path / "trajectories").glob("*.npz"))) == 1
     monkeypatch.setattr(batch.np, "savez_compressed", real)
-    resumed = run_experiment(
-        loaded,
-        ("proposed", "frontal"),
-        3,
-        11,
-        tmp_path,
-        workers=1,
-        backend="serial",
-        progress=False,
-        save_trajectories=True,
-    )
+    resumed = run()
     assert resumed["conditions"] == full["conditions"]
     assert len(list((tmp_path / "trajectories").glob("*.npz"))) == 6
 
