@@ -7,6 +7,7 @@ Frame: origin at the floor's centre, x along the length, y across the width, met
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -109,22 +110,30 @@ class Geometry:
         as wide as the opening and `approach` m deep), `margin` m inside its edges."""
         p = np.asarray(points, dtype=float)
         ok = self.free(p, margin)
-        if self.approach <= 0.0:
+        walkways = self._walkways
+        if self.approach <= 0.0 or walkways is None:
             return ok
-        x, y = p[..., 0], p[..., 1]
-        hl, hw = self.length / 2, self.width / 2
-        for op in self.openings:
-            if not self.has_walkway(op):
-                continue
-            half = op.width / 2 - margin
-            if op.wall in ("west", "east"):
-                depth = -x - hl if op.wall == "west" else x - hl
-                across = np.abs(y - op.center)
-            else:
-                depth = -y - hw if op.wall == "south" else y - hw
-                across = np.abs(x - op.center)
-            ok |= (depth >= -margin) & (depth <= self.approach - margin) & (across <= half)
-        return ok
+        # Every walkway at once (this runs at the tracker's rate): along the hall's length,
+        # depth is -x - L/2 beyond the west wall and x - L/2 beyond the east.
+        sign, centre, half_width = walkways
+        depth = sign * p[..., 0, None] - self.length / 2
+        across = np.abs(p[..., 1, None] - centre)
+        on = (
+            (depth >= -margin) & (depth <= self.approach - margin) & (across <= half_width - margin)
+        )
+        return ok | on.any(axis=-1)
+
+    @cached_property
+    def _walkways(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(sign of x outward, centre in y, half width) of each opening with a walkway."""
+        ops = [op for op in self.openings if self.has_walkway(op)]
+        if not ops:
+            return None
+        return (
+            np.array([-1.0 if op.wall == "west" else 1.0 for op in ops]),
+            np.array([op.center for op in ops]),
+            np.array([op.width / 2 for op in ops]),
+        )
 
     def free(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Mask of the points (..., 2) on the floor, `margin` m clear of walls and boxes."""

@@ -4,6 +4,8 @@ pedestrian's hand and the clip's flyer site have stayed within 3 cm of each othe
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -47,16 +49,34 @@ class HandoverMonitor:
         """Forget every dwell (a new flyer, a new trial)."""
         self._since = None
 
-    def update(self, world: World, t: float) -> int | None:
-        """Check the rule at time `t` (s); on success call world.give_flyer_to(k) and return k."""
+    def update(self, world: World, t: float, slots: Sequence[int] | None = None) -> int | None:
+        """Check the rule at time `t` (s); on success call world.give_flyer_to(k) and return k.
+        `slots`: the only slots whose hands can be within the radius now (None: any); every
+        other hand counts as outside."""
         n = world.n_pedestrians
         if self._since is None or self._since.shape[0] != n:
             self._since = np.full(n, np.nan)
         if world.flyer_holder() is not None or n == 0:
             self._since[:] = np.nan
             return None
-        d = world.ped_hand_positions() - world.hand_position()
-        inside = np.sqrt((d * d).sum(axis=1)) <= self.radius_m  # np.linalg.norm, without its checks
+        if slots is None:
+            d = world.ped_hand_positions() - world.hand_position()
+            inside = np.sqrt((d * d).sum(axis=1)) <= self.radius_m  # norm, without its checks
+        else:
+            # A few hands at every physics step: plain floats, in the same operations (and
+            # order of the sum) as the array version, so both give the same answer.
+            fx, fy, fz = world.hand_position().tolist()
+            near = [
+                k
+                for k, (x, y, z) in zip(slots, world.ped_hand_rows(slots), strict=True)
+                if math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy) + (z - fz) * (z - fz))
+                <= self.radius_m
+            ]
+            if not near:
+                self._since[:] = np.nan
+                return None
+            inside = np.zeros(n, dtype=bool)
+            inside[near] = True
         if not inside.any():  # the common case: nobody's hand at the flyer
             self._since[:] = np.nan
             return None

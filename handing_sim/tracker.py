@@ -100,27 +100,32 @@ class PeopleTracker:
         # coverage never changes the noise another person gets.
         miss = self.rng.random(n) < cfg.dropout
         noise = self.rng.normal(0.0, 1.0, size=(n, 3))
-        for k in range(n):
-            if not covered[k] or miss[k]:
+        sigma, h_sigma = cfg.position_sigma, cfg.height_sigma
+        horizon = t - cfg.velocity_window - 1e-9
+        # Plain floats: the same arithmetic as on the arrays' elements, without their overhead.
+        rows = zip(
+            ids.tolist(),
+            xy.tolist(),
+            heights.tolist(),
+            noise.tolist(),
+            (covered & ~miss).tolist(),
+            strict=True,
+        )
+        for pid, (x, y), height, (nx, ny, nh), seen in rows:
+            if not seen:
                 continue
-            pid = int(ids[k])
             tr = self._tracks.get(pid)
             if tr is None:
                 tr = _Track(self._next_id, pid, t)
                 self._owner[self._next_id] = pid
                 self._next_id += 1
                 self._tracks[pid] = tr
-            tr.samples.append(
-                (
-                    t,
-                    xy[k, 0] + cfg.position_sigma * noise[k, 0],
-                    xy[k, 1] + cfg.position_sigma * noise[k, 1],
-                )
-            )
-            tr.height_sum += heights[k] + cfg.height_sigma * noise[k, 2]
+            samples = tr.samples
+            samples.append((t, x + sigma * nx, y + sigma * ny))
+            tr.height_sum += height + h_sigma * nh
             tr.height_n += 1
-            while tr.samples and tr.samples[0][0] < t - cfg.velocity_window - 1e-9:
-                tr.samples.popleft()
+            while samples and samples[0][0] < horizon:
+                samples.popleft()
         for pid in [
             p for p, tr in self._tracks.items() if t - tr.samples[-1][0] > cfg.lost_timeout
         ]:
@@ -131,16 +136,22 @@ class PeopleTracker:
         cfg = self.config
         out = []
         for tr in sorted(self._tracks.values(), key=lambda r: r.track_id):
-            s = np.array(tr.samples)
-            last_t = float(s[-1, 0])
+            last_t = tr.samples[-1][0]
             if t - last_t > cfg.lost_timeout:
                 continue
+            s = np.array(tr.samples)
             if len(s) >= cfg.min_velocity_samples:
+                # np.mean is this sum over the count; called directly, it skips mean's checks
+                # (a third of the frame's cost), with the same floats.
+                count = len(s)
                 tt = s[:, 0] - last_t
-                tc = tt - tt.mean()
+                t_mean = np.add.reduce(tt) / count
+                tc = tt - t_mean
                 denom = float(tc @ tc)
-                vel = (tc @ (s[:, 1:] - s[:, 1:].mean(axis=0))) / denom
-                pos = s[:, 1:].mean(axis=0) + vel * (0.0 - tt.mean())
+                p = s[:, 1:]
+                p_mean = np.add.reduce(p, axis=0) / count
+                vel = (tc @ (p - p_mean)) / denom
+                pos = p_mean + vel * (0.0 - t_mean)
             else:
                 vel = np.zeros(2)
                 pos = s[-1, 1:].copy()

@@ -33,6 +33,7 @@ from handing_sim.scenario import TIME_SLOTS, Scenario
 from handing_sim.seeding import condition_seed, flow_seed, trial_seed_int
 from handing_sim.tracker import PeopleTracker
 from handing_sim.tracks import TrackFrame
+from handing_sim.vecmath import row_norms
 from handing_sim.world import World, WorldSnapshot
 
 CONTROL_DT = 0.1  # s: the paper's 10 Hz control loop (MODEL.md section 2)
@@ -326,10 +327,10 @@ class TrialSession:
         ids, xy, _, _, _ = crowd.ground_truth()
         self.rec.add(t, robot_pose, world.actuators.arm_extension(), ids, xy)
         if len(ids):
-            dist = float(np.linalg.norm(xy - robot_pose[:2], axis=1).min())
+            dist = float(row_norms(xy - robot_pose[:2], axis=1).min())
             self.min_dist = min(self.min_dist, dist)
         self._advance(t)
-        touching = set(world.robot_pedestrian_contacts())
+        touching = crowd.touching_slots()  # read by the last sync, after the last step
         speed = float(abs(world.robot_twist()[0]))
         for slot in touching - self._touching:
             self.contact_events.append((t, crowd.person_at_slot(slot), speed))
@@ -371,16 +372,20 @@ class TrialSession:
             crowd.sync_world(world, times[-1])
             self.monitor.reset()  # nobody's hand came near the flyer
         else:
+            # Only the rows' hands can come within the handover radius (physics_rows).
+            slots = None if rows is None else crowd.slots_of(rows)
             for k, ts in enumerate(times):
                 world.step_with(plan[k])
-                world.check()
+                world.check_warnings()
                 crowd.sync_world(world, ts, rows if k < n - 1 else None)
                 self._observe(ts)
-                slot = self.monitor.update(world, ts)
+                slot = self.monitor.update(world, ts, slots)
                 if slot is not None and self.handover_t is None:
                     self.handover_t = ts
                     self.handover_person = crowd.person_at_slot(slot)
                     crowd.on_handover(slot, ts)
+                    slots = None  # the people changed; any hand again
+            world.check()
         world.place_flyer()
 
     def _observe(self, ts: float) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -305,6 +306,11 @@ class World:
             [m.geom(f"ped{k}_head").id for k in range(self.n_pedestrians)], dtype=int
         )
         self._warn_count = self.data.warning.number  # a view into mjData
+        # Views into mjData (its buffers stay in place, mj_copyData included), read at every
+        # physics step: a property lookup through the bindings costs as much as the read.
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._mocap_pos, self._site_xpos = self.data.mocap_pos, self.data.site_xpos
+        self._warn_seen: bytes | None = None  # the warning counts `check` last found unchanged
         self._ped_height = np.full(self.n_pedestrians, PED_DEFAULT_HEIGHT)
         self._ped_active = np.zeros(self.n_pedestrians, dtype=bool)
         # Which geoms belong to the robot (its subtree), and which slot owns a pedestrian geom.
@@ -313,6 +319,8 @@ class World:
         self._geom_slot = np.full(m.ngeom, -1, dtype=int)
         self._geom_slot[self._ped_torso] = np.arange(self.n_pedestrians)
         self._geom_slot[self._ped_head] = np.arange(self.n_pedestrians)
+        self._geom_slot_list: list[int] = self._geom_slot.tolist()
+        self._geom_is_robot_list: list[bool] = self._geom_is_robot.tolist()
         self._chassis = m.geom("chassis").id
         self._key_home = m.key("home").id
         self._flyer_holder: int | None = None
@@ -424,6 +432,7 @@ class World:
         mujoco.mj_forward(m, d)
         self.place_flyer()
         self._warnings = int(self._warn_count.sum())
+        self._warn_seen = None
 
     def snapshot(self) -> WorldSnapshot:
         """Everything a trial changes in this world: mjData, the pedestrian bodies' shapes,
@@ -452,6 +461,7 @@ class World:
             getattr(m, name)[:] = src
         self._flyer_holder = snap.flyer_holder
         self._warnings = snap.warnings
+        self._warn_seen = None
         self._ped_active[:] = snap.ped_active
         self._ped_height[:] = snap.ped_height
         self.actuators.set_state(snap.actuators)
@@ -487,14 +497,23 @@ class World:
 
     def check(self) -> None:
         """Raise PhysicsError on a NaN in qpos/qvel or a MuJoCo warning since the last check."""
-        d = self.data
+        self.check_warnings()
+        # A sum is NaN (or inf) exactly when some element is non-finite or the state blew up.
+        if not math.isfinite(float(self._qpos.sum()) + float(self._qvel.sum())):
+            raise PhysicsError(f"t = {self.data.time:.3f} s: NaN in the state")
+
+    def check_warnings(self) -> None:
+        """Raise PhysicsError on a MuJoCo warning since the last check (the per-step part of
+        `check`: MuJoCo itself warns, at the next step, of a NaN in qpos or qvel)."""
+        seen = self._warn_count.tobytes()
+        if seen == self._warn_seen:
+            return
         count = int(self._warn_count.sum())
         if count != self._warnings:
             self._warnings = count
-            raise PhysicsError(f"t = {d.time:.3f} s: MuJoCo warning {self._warning_name()}")
-        # A sum is NaN (or inf) exactly when some element is non-finite or the state blew up.
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
-            raise PhysicsError(f"t = {d.time:.3f} s: NaN in the state")
+            self._warn_seen = None
+            raise PhysicsError(f"t = {self.data.time:.3f} s: MuJoCo warning {self._warning_name()}")
+        self._warn_seen = seen
 
     def _warning_name(self) -> str:
         numbers = self.data.warning.number
@@ -504,10 +523,11 @@ class World:
     # ------------------------------------------------------------------ robot
     def robot_pose(self) -> np.ndarray:
         """(x, y, yaw) of the robot in the hall frame: m, m, rad."""
-        q = self.data.qpos[self._qpos_root : self._qpos_root + 7]
-        w, qx, qy, qz = q[3:7]
+        # Plain floats: the same double arithmetic as on numpy scalars, at a fraction of the cost
+        # (this runs several times per control step).
+        x, y, _, w, qx, qy, qz = self._qpos[self._qpos_root : self._qpos_root + 7].tolist()
         yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        return np.array([q[0], q[1], yaw])
+        return np.array([x, y, yaw])
 
     def _robot_rot(self) -> np.ndarray:
         mat = np.empty(9)
@@ -516,7 +536,7 @@ class World:
 
     def robot_velocity(self) -> np.ndarray:
         """Planar velocity (vx, vy) of the robot's origin in the hall frame, m/s."""
-        return self.data.qvel[self._qvel_root : self._qvel_root + 2].copy()
+        return self._qvel[self._qvel_root : self._qvel_root + 2].copy()
 
     def robot_twist(self) -> np.ndarray:
         """Measured (forward speed m/s, yaw rate rad/s)."""
@@ -565,12 +585,12 @@ class World:
 
     def arm_joint_angles(self) -> np.ndarray:
         """Measured right-arm joint angles (4,), in ARM_JOINTS order, rad."""
-        return self.data.qpos[self._arm_qpos].copy()
+        return self._qpos[self._arm_qpos]  # fancy indexing copies
 
     # ------------------------------------------------------------------ head
     def head_position(self) -> np.ndarray:
         """Position of the gaze site (between the eyes), m."""
-        return self.data.site_xpos[self._gaze_site].copy()
+        return self._site_xpos[self._gaze_site].copy()
 
     def gaze_direction(self) -> np.ndarray:
         """Unit vector along which the robot looks (the gaze site's x axis)."""
@@ -579,7 +599,7 @@ class World:
     # ------------------------------------------------------------------ arm and flyer
     def hand_position(self) -> np.ndarray:
         """Position of the clip's flyer site on the right hand, m."""
-        return self.data.site_xpos[self._clip_site].copy()
+        return self._site_xpos[self._clip_site].copy()
 
     def hand_forward(self) -> float:
         """Horizontal distance of the flyer site ahead of the robot's vertical axis, m."""
@@ -667,7 +687,7 @@ class World:
         """Move pedestrian bodies and hands, by mocap index (`pedestrian_mocap_ids`), to
         `points` (m, 3; a body's point is on the floor, z 0) and, unless None, to orientations
         `quat` (m, 4). Runs at every physics step while someone is near the robot."""
-        self.data.mocap_pos[mocap_ids] = points
+        self._mocap_pos[mocap_ids] = points
         if quat is not None:
             self.data.mocap_quat[mocap_ids] = quat
 
@@ -733,7 +753,13 @@ class World:
 
     def ped_hand_positions(self) -> np.ndarray:
         """Hand positions of every slot (n, 3), m (parked slots are far below the floor)."""
-        return self.data.mocap_pos[self._hand_mocap]  # fancy indexing copies
+        return self._mocap_pos[self._hand_mocap]  # fancy indexing copies
+
+    def ped_hand_rows(self, slots: Iterable[int]) -> list[list[float]]:
+        """Hand positions [x, y, z] (m) of the slots `slots`, as plain floats, for a caller that
+        looks at a few hands at every physics step."""
+        pos, mocap = self._mocap_pos, self._hand_mocap
+        return [pos[mocap[k]].tolist() for k in slots]
 
     # ------------------------------------------------------------------ contacts
     def robot_pedestrian_contacts(self) -> list[int]:
@@ -741,13 +767,17 @@ class World:
         d = self.data
         if d.ncon == 0:
             return []
-        geoms = d.contact.geom[: d.ncon]
-        slot = self._geom_slot[geoms]
-        if slot.max() < 0:
-            return []
-        robot = self._geom_is_robot[geoms]
-        hit = np.concatenate([slot[robot[:, 0], 1], slot[robot[:, 1], 0]])
-        return sorted({int(s) for s in hit if s >= 0})
+        # A handful of contacts (the wheels on the floor, mostly): plain Python over their geom
+        # pairs costs less than array operations at every physics step.
+        slot, robot = self._geom_slot_list, self._geom_is_robot_list
+        hit = set()
+        for g1, g2 in d.contact.geom.tolist():
+            s1, s2 = slot[g1], slot[g2]
+            if s2 >= 0 and robot[g1]:
+                hit.add(s2)
+            if s1 >= 0 and robot[g2]:
+                hit.add(s1)
+        return sorted(hit)
 
     # ------------------------------------------------------------------ rendering
     def render(self, camera: str, width: int = 640, height: int = 480) -> np.ndarray:

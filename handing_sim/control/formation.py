@@ -26,6 +26,7 @@ from handing_sim.control.target_decider import (
     waypoint,
     wrap_angle,
 )
+from handing_sim.vecmath import norm
 
 
 class Phase(Enum):
@@ -111,11 +112,11 @@ class FormationController:
     def _line(self) -> tuple[np.ndarray, float]:
         """Unit direction and length of the line WayPoint -> G_ready (toward P_ready)."""
         d = self.g_ready - self.waypoint
-        length = float(np.linalg.norm(d))
+        length = norm(d)
         if length > 1e-6:
             return d / length, length
         face = self.p_ready - self.g_ready
-        return face / max(float(np.linalg.norm(face)), 1e-9), 0.0
+        return face / max(norm(face), 1e-9), 0.0
 
     def command(
         self, now: float, pose: np.ndarray, t_ready: float, face_point: np.ndarray
@@ -128,8 +129,8 @@ class FormationController:
         s = float((x - self.waypoint) @ u)
         cross = float(abs((x - self.waypoint) @ np.array([-u[1], u[0]])))
         to_wp = self.waypoint - x
-        dist_wp = float(np.linalg.norm(to_wp))
-        dist_g = float(np.linalg.norm(self.g_ready - x))
+        dist_wp = norm(to_wp)
+        dist_g = norm(self.g_ready - x)
 
         if self.phase is Phase.ARRIVED and dist_g > p.reengage_radius and not self.frozen:
             self.phase = Phase.LINE if s < length else Phase.WAYPOINT
@@ -196,7 +197,7 @@ def go_to(
     is large, braking to stop there) and then turns it to `final_yaw`; used for a fixed spot."""
     x, yaw = np.asarray(pose[:2], dtype=float), float(pose[2])
     to_goal = np.asarray(goal, dtype=float) - x
-    dist = float(np.linalg.norm(to_goal))
+    dist = norm(to_goal)
     if dist <= radius:
         return 0.0, heading_rate(float(wrap_angle(final_yaw - yaw)), kin, params.heading_gain)
     err = float(wrap_angle(math.atan2(to_goal[1], to_goal[0]) - yaw))

@@ -19,6 +19,7 @@ from handing_sim.control.target_decider import wrap_angle
 from handing_sim.geometry import Geometry
 from handing_sim.robot.command import RobotState
 from handing_sim.tracks import Track
+from handing_sim.vecmath import norm
 
 
 class FrontalController(HandingController):
@@ -47,7 +48,7 @@ class FrontalController(HandingController):
         """Straight at the target, braking so as to stand still 1.2 m from it."""
         fp, kin = self.params.frontal, self.kin
         rel = pos - state.pose[:2]
-        dist = float(np.linalg.norm(rel))
+        dist = norm(rel)
         err = float(wrap_angle(math.atan2(rel[1], rel[0]) - state.pose[2]))
         omega = heading_rate(err, kin, self.params.formation.heading_gain)
         gap = dist - fp.stop_distance
@@ -79,4 +80,4 @@ class FrontalController(HandingController):
     ) -> bool:
         """Within stop_distance + arm_lead (1.7 m) of the target's latest position."""
         fp = self.params.frontal
-        return float(np.linalg.norm(pos - state.pose[:2])) <= fp.stop_distance + fp.arm_lead
+        return norm(pos - state.pose[:2]) <= fp.stop_distance + fp.arm_lead

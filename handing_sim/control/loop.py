@@ -28,6 +28,7 @@ from handing_sim.control.target_decider import Plan, TargetDecider
 from handing_sim.geometry import Geometry
 from handing_sim.robot.command import RobotCommand, RobotState
 from handing_sim.tracks import Track, TrackFrame
+from handing_sim.vecmath import norm
 
 if TYPE_CHECKING:
     from handing_sim.robot.base import BaseLimits
@@ -256,8 +257,7 @@ class HandingController:
         near = (
             self.follows_plan
             and self.plan is not None
-            and float(np.linalg.norm(state.pose[:2] - self.plan.g_ready))
-            <= self._decider_params().commit_radius
+            and norm(state.pose[:2] - self.plan.g_ready) <= self._decider_params().commit_radius
         )
         committed = (
             self.gesture.t_armstart is not None
@@ -332,7 +332,7 @@ class HandingController:
         gap = t - self._last_seen
         for cand in frame.tracks:
             fresh = cand.age <= gap + dp.lost_timeout_s
-            if fresh and np.linalg.norm(cand.position - predicted) <= dp.reidentify_radius:
+            if fresh and norm(cand.position - predicted) <= dp.reidentify_radius:
                 return self._reidentify(t, cand)
         if gap > dp.lost_timeout_s:
             return self._lose(t)

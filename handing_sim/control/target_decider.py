@@ -20,6 +20,7 @@ import numpy as np
 from handing_sim.control.params import DeciderParams, KinematicsParams
 from handing_sim.geometry import Geometry
 from handing_sim.tracks import TrackFrame
+from handing_sim.vecmath import row_norms
 
 _EPS = 1e-6
 
@@ -60,7 +61,7 @@ def waypoint(g: np.ndarray, p_ready: np.ndarray, distance: float) -> np.ndarray:
     """WayPoint: `distance` m from G_ready on the line P_ready -> G_ready, beyond G_ready
     (the far side from the pedestrian; our reading of the paper's Fig. 9, MODEL.md 2)."""
     d = np.asarray(g) - np.asarray(p_ready)
-    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    norm = row_norms(d, axis=-1, keepdims=True)
     unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > _EPS)
     return np.asarray(g) + distance * unit
 
@@ -297,7 +298,7 @@ def candidate_grid(
         feasible &= np.asarray(settled, dtype=bool)[:, None, None]
     if region is not None:
         centre, radius = region
-        feasible &= np.linalg.norm(g - np.asarray(centre), axis=-1) <= radius
+        feasible &= row_norms(g - np.asarray(centre), axis=-1) <= radius
     return CandidateGrid(ids, times, p_ready, g, wp, est, np.asarray(arm_time), feasible)
 
 
@@ -434,7 +435,7 @@ class TargetDecider:
     def headings(self, ids: np.ndarray, velocities: np.ndarray) -> np.ndarray:
         """Unit directions of motion (n, 2): from the velocity when the track moves faster than
         `min_speed`, else the last direction seen for that track, else NaN."""
-        speed = np.linalg.norm(velocities, axis=1)
+        speed = row_norms(velocities, axis=1)
         moving = speed >= max(self.params.min_speed, _EPS)
         out = np.full((len(ids), 2), np.nan)
         out[moving] = velocities[moving] / speed[moving, None]

@@ -33,6 +33,7 @@ from handing_sim.pedestrians.params import (
     UnderstandingParams,
 )
 from handing_sim.pedestrians.percept import Body, Percept
+from handing_sim.vecmath import norm
 
 
 class Mode(Enum):
@@ -375,14 +376,14 @@ def step_hand(
     never farther than `arm_length` from it. Returns the new hand position (3,)."""
     rel = hand - shoulder
     goal = target - shoulder
-    g = float(np.linalg.norm(goal))
+    g = norm(goal)
     if g > arm_length:
         goal = goal * (arm_length / g)
     delta = goal - rel
-    dist = float(np.linalg.norm(delta))
+    dist = norm(delta)
     step = speed * dt
     rel = goal if dist <= step else rel + delta * (step / dist)
-    r = float(np.linalg.norm(rel))
+    r = norm(rel)
     if r > arm_length:
         rel = rel * (arm_length / r)
     return shoulder + rel

@@ -24,6 +24,7 @@ from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.log import BehaviourStep, ContactEvent, PersonRecord
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import Body, GiverAppearance, heading_of, hear, perceive
+from handing_sim.vecmath import norm, row_norms
 
 _SPAWN_CLEARANCE = 0.6  # m: an entry point must be this clear of others (two body radii + gap)
 
@@ -69,6 +70,8 @@ class _Pack:
     at_rest: np.ndarray  # (n,) bool, the hand hangs at its rest point
     hands: np.ndarray  # (n, 3) m, the hands as last synced
     shoulder_half: np.ndarray  # (n,) m, horizontal offset of the hanging hand
+    slots: np.ndarray  # (n,) MuJoCo slots
+    rest_changes: int = 0  # how often `at_rest` changed (for the subsets' cached `active`)
 
 
 @dataclass
@@ -91,6 +94,8 @@ class _Subset:
     points: np.ndarray  # (2m, 3) positions, in the same order
     placed: bool = False  # orientations written
     hand_moved: bool = False  # some hand left its rest height in `points`
+    # The rows whose hands need the arm model, for (pack.rest_changes, flyer in the clip).
+    active: tuple[tuple[int, bool], list[int]] | None = None
 
 
 class Crowd:
@@ -250,11 +255,9 @@ class Crowd:
             return
         people = list(self._people.values())
         out = ~self.geometry.walkable(np.array([p.xy for p in people]), -0.2)
-        gone = [
-            p.pid
-            for p, o in zip(people, out, strict=True)
-            if o or float(np.hypot(*(p.xy - p.goal))) <= radius
-        ]
+        to_goal = np.array([p.xy - p.goal for p in people])
+        arrived = np.hypot(to_goal[:, 0], to_goal[:, 1]) <= radius
+        gone = [p.pid for p, g in zip(people, (out | arrived).tolist(), strict=True) if g]
         for pid in gone:
             self._unpack()
             p = self._people.pop(pid)
@@ -346,7 +349,7 @@ class Crowd:
         velocity change the robot's presence caused (ORCA's answer with the robot minus its
         answer for the same moment without it), while the robot is within DEFLECTION_RANGE."""
         robot = np.asarray(robot_xy)
-        d_robot = np.linalg.norm(xy - robot[None], axis=1)
+        d_robot = row_norms(xy - robot[None], axis=1)
         near = d_robot <= DEFLECTION_RANGE
         if not near.any():
             for p in people:
@@ -535,6 +538,7 @@ class Crowd:
                 np.array([p.hand_at_rest for p in people], dtype=bool),
                 np.array([p.hand for p in people]).reshape(-1, 3),
                 np.array(half),
+                slots,
             )
         return self._pack
 
@@ -605,11 +609,15 @@ class Crowd:
         if sub.hand_moved:
             points[m:, 2] = sub.wrist
             sub.hand_moved = False
-        reaching = sub.reach if world.flyer_holder() is None else sub.no_reach
+        in_clip = world.flyer_holder() is None
+        reaching = sub.reach if in_clip else sub.no_reach
         onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
-        for j in np.flatnonzero(reaching | ~pk.at_rest[sel]):
+        key = (pk.rest_changes, in_clip)
+        if sub.active is None or sub.active[0] != key:
+            sub.active = (key, np.flatnonzero(reaching | ~pk.at_rest[sel]).tolist())
+        for j in sub.active[1]:
             k = int(sub.index[j])
             p, q = pk.people[k], xy[j]
             if reaching[j]:
@@ -620,7 +628,7 @@ class Crowd:
                 # (at the current walking speed) and heads for it; step_hand keeps it on the
                 # arm's sphere until the flyer is within reach.
                 onset = p.body.arm_length + float(np.hypot(*pk.vel[k])) * onset_s
-                within = float(np.linalg.norm(flyer - shoulder)) <= onset
+                within = norm(flyer - shoulder) <= onset
                 target = flyer if within else self._rest_hand(p, q)
             else:
                 shoulder = self._shoulder(p, q, None)
@@ -628,9 +636,11 @@ class Crowd:
             hand = step_hand(
                 pk.hands[k], shoulder, target, self.params.hand.speed.value, p.body.arm_length, dt
             )
-            rest_now = not reaching[j] and float(np.linalg.norm(hand - target)) < 0.01
+            rest_now = not reaching[j] and norm(hand - target) < 0.01
             p.hand_at_rest = rest_now
-            pk.at_rest[k] = rest_now
+            if pk.at_rest[k] != rest_now:
+                pk.at_rest[k] = rest_now
+                pk.rest_changes += 1
             points[m + j] = hand
             sub.hand_moved = True
         pk.hands[sel] = points[m:]
@@ -667,6 +677,14 @@ class Crowd:
         )
         self._subset_cache = sub
         return sub
+
+    def touching_slots(self) -> frozenset[int]:
+        """The slots whose bodies touched the robot at the last `sync_world`."""
+        return frozenset(self._touching)
+
+    def slots_of(self, rows: np.ndarray) -> list[int]:
+        """The MuJoCo slots of `rows` (from `physics_rows`)."""
+        return self._pack.slots[rows].tolist() if self._pack is not None else []
 
     def _contacts(self, world: Any, t: float) -> None:
         touching = set(world.robot_pedestrian_contacts())

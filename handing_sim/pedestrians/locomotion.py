@@ -138,19 +138,17 @@ class Locomotion:
 
     def _load(self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray) -> None:
         sim = self._sim
-        for k, a in enumerate(agents):
-            a = int(a)
-            sim.set_agent_position(a, (float(xy[k, 0]), float(xy[k, 1])))
-            sim.set_agent_velocity(a, (float(vel[k, 0]), float(vel[k, 1])))
-            sim.set_agent_pref_velocity(a, (float(pref[k, 0]), float(pref[k, 1])))
+        rows = zip(agents.tolist(), xy.tolist(), vel.tolist(), pref.tolist(), strict=True)
+        for a, position, velocity, preferred in rows:
+            sim.set_agent_position(a, tuple(position))
+            sim.set_agent_velocity(a, tuple(velocity))
+            sim.set_agent_pref_velocity(a, tuple(preferred))
 
     def _solve(self, agents: np.ndarray) -> np.ndarray:
         self._sim.do_step()
-        out = np.empty((len(agents), 2))
-        for k, a in enumerate(agents):
-            v = self._sim.get_agent_velocity(int(a))
-            out[k, 0], out[k, 1] = v.x, v.y
-        return out
+        get = self._sim.get_agent_velocity
+        velocities = [get(a) for a in agents.tolist()]
+        return np.array([(v.x, v.y) for v in velocities], dtype=float).reshape(len(agents), 2)
 
     def step(
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray

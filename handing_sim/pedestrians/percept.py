@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from handing_sim.pedestrians.params import BodyParams, ObstructionParams, PerceptionParams
+from handing_sim.vecmath import norm
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,17 @@ class GiverAppearance:
     hand_forward_m: float  # how far the flyer is ahead of the giver's vertical axis
     please_times: tuple[float, ...]  # utterance times so far, s
     is_robot: bool  # an embodiment fact anyone sees, not the experimental condition
+
+    # What every onlooker reads off the giver the same way, computed once per appearance.
+    @cached_property
+    def speed(self) -> float:
+        """The giver's walking speed, m/s."""
+        return float(np.hypot(*self.velocity))
+
+    @cached_property
+    def gaze_norm(self) -> float:
+        """Length of `gaze_direction` (1 up to rounding)."""
+        return norm(self.gaze_direction)
 
 
 def giver_appearance(
@@ -138,10 +151,10 @@ def hear(
     t_prev: float, t: float, xy: np.ndarray, giver: GiverAppearance, earshot: float
 ) -> float | None:
     """Latest utterance in (t_prev, t] said within earshot of `xy`, or None."""
-    if float(np.hypot(*(giver.position - xy))) > earshot:
-        return None
     heard = [p for p in giver.please_times if t_prev < p <= t]
-    return max(heard) if heard else None
+    if not heard or float(np.hypot(*(giver.position - xy))) > earshot:
+        return None
+    return max(heard)
 
 
 def perceive(
@@ -159,13 +172,18 @@ def perceive(
     """The percept of a person at `xy`, or None when the giver is out of view or range."""
     r = giver.position - xy
     distance = float(np.hypot(r[0], r[1]))
-    u = heading_of(velocity, yaw)
+    my_speed = float(np.hypot(velocity[0], velocity[1]))
+    # heading_of(velocity, yaw), reusing the speed
+    u = (
+        np.asarray(velocity, dtype=float) / my_speed
+        if my_speed >= 0.2
+        else np.array([math.cos(yaw), math.sin(yaw)])
+    )
     n = np.array([-u[1], u[0]])
     cos_b = float(np.dot(r, u)) / distance if distance > 1e-9 else 1.0
     bearing = math.acos(max(-1.0, min(1.0, cos_b)))
     if distance > perception.view_range.value or bearing > perception.fov_half_angle.value:
         return None
-    my_speed = float(np.hypot(velocity[0], velocity[1]))
     w = giver.velocity - velocity
     ww = float(np.dot(w, w))
     horizon = obstruction.horizon.value
@@ -174,7 +192,7 @@ def perceive(
     eye = np.array([xy[0], xy[1], body.eye_height])
     to_me = eye - giver.head_position
     g = giver.gaze_direction
-    denom = float(np.linalg.norm(to_me) * np.linalg.norm(g))
+    denom = norm(to_me) * giver.gaze_norm
     gaze_angle = (
         math.acos(max(-1.0, min(1.0, float(np.dot(to_me, g)) / denom))) if denom else math.pi
     )
@@ -194,7 +212,7 @@ def perceive(
         distance_m=distance,
         bearing_rad=bearing,
         my_speed_mps=my_speed,
-        giver_speed_mps=float(np.hypot(*giver.velocity)),
+        giver_speed_mps=giver.speed,
         closing_speed_mps=-float(np.dot(r, w)) / distance if distance > 1e-9 else 0.0,
         giver_approach_mps=-float(np.dot(r, giver.velocity)) / distance if distance > 1e-9 else 0.0,
         time_to_reach_s=distance / max(walk_speed, 1e-3),
@@ -207,7 +225,7 @@ def perceive(
         flyer_lateral_m=float(np.dot(f_rel, n)),
         flyer_height_m=float(giver.flyer_position[2]),
         flyer_height_rel_m=float(giver.flyer_position[2]) - body.comfortable_height,
-        flyer_distance_m=float(np.linalg.norm(giver.flyer_position - shoulder)),
+        flyer_distance_m=norm(giver.flyer_position - shoulder),
         arm_forward_m=float(giver.hand_forward_m),
         flyer_offered=bool(giver.flyer_in_hand),
         since_please_s=since,

@@ -131,13 +131,15 @@ class Actuators:
         at a time, in the same operations as a step-by-step update, so stepping with the rows
         is the same bit for bit; rows stop changing once every channel is at its target, which
         lets the world hand runs of equal rows to mj_step in one call."""
+        if n <= 0:
+            return np.empty((0, len(self.plan_ids)))
         wheels = self.base.advance(n, dt)
         target = [*self.head_target.tolist(), *self.arm_target.tolist()]
         current = self._world.data.ctrl[self._servos].tolist()
         limit = (self._servo_speed * dt).tolist()
         moving = [i for i, (c, g) in enumerate(zip(current, target, strict=True)) if c != g]
-        rows = []
-        for left, right in wheels:
+        rows: list[list[float]] = []
+        for k, (left, right) in enumerate(wheels):
             if moving:
                 still = []
                 for i in moving:
@@ -146,8 +148,13 @@ class Actuators:
                     if current[i] != target[i]:
                         still.append(i)
                 moving = still
+            elif k and wheels[k] is wheels[k - 1]:
+                break  # the base ramp repeats its last speeds (advance) and no servo moves
             rows.append([left, right, *current])
-        return np.array(rows).reshape(n, len(self.plan_ids))
+        plan = np.empty((n, len(self.plan_ids)))
+        plan[: len(rows)] = rows
+        plan[len(rows) :] = rows[-1]
+        return plan
 
     def arm_extension(self) -> float:
         """How far the measured arm joints are from DEFAULT_POSE toward the current handing pose:

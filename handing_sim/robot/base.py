@@ -47,6 +47,11 @@ def _approach(current: float, target: float, max_step: float) -> float:
     return current + min(max(target - current, -max_step), max_step)
 
 
+def _negative_zero(x: float) -> bool:
+    """-0.0, the one float that `_approach` at its target still changes (to +0.0)."""
+    return x == 0.0 and math.copysign(1.0, x) < 0.0
+
+
 class BaseController:
     """Turns requested (v, omega) into wheel speeds within `limits`.
 
@@ -96,11 +101,19 @@ class BaseController:
         """`update(dt)` n times: the wheel speeds of each step."""
         lim = self.limits
         a_step, alpha_step = lim.a_max * dt, lim.alpha_max * dt
-        out = []
-        for _ in range(n):
-            self._v = _approach(self._v, self._v_req, a_step)
-            self._omega = _approach(self._omega, self._omega_req, alpha_step)
-            out.append(self.wheel_speeds(self._v, self._omega))
+        out: list[tuple[float, float]] = []
+        v_req, omega_req = self._v_req, self._omega_req
+        while len(out) < n:
+            v = self._v = _approach(self._v, v_req, a_step)
+            omega = self._omega = _approach(self._omega, omega_req, alpha_step)
+            out.append(self.wheel_speeds(v, omega))
+            if (
+                v == v_req
+                and omega == omega_req
+                and not (_negative_zero(v) or _negative_zero(omega))
+            ):
+                # At the request, every further update returns the same floats, bit for bit.
+                out.extend([out[-1]] * (n - len(out)))
         return out
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
