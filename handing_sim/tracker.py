@@ -134,34 +134,31 @@ class PeopleTracker:
     def frame(self, t: float) -> TrackFrame:
         """The live tracks at time `t`, in ascending id order."""
         cfg = self.config
-        out = []
-        for tr in sorted(self._tracks.values(), key=lambda r: r.track_id):
-            last_t = tr.samples[-1][0]
-            if t - last_t > cfg.lost_timeout:
-                continue
-            s = np.array(tr.samples)
-            if len(s) >= cfg.min_velocity_samples:
-                # np.mean is this sum over the count; called directly, it skips mean's checks
-                # (a third of the frame's cost), with the same floats.
-                count = len(s)
-                tt = s[:, 0] - last_t
-                t_mean = np.add.reduce(tt) / count
-                tc = tt - t_mean
-                denom = float(tc @ tc)
-                p = s[:, 1:]
-                p_mean = np.add.reduce(p, axis=0) / count
-                vel = (tc @ (p - p_mean)) / denom
-                pos = p_mean + vel * (0.0 - t_mean)
+        live = [
+            tr
+            for tr in sorted(self._tracks.values(), key=lambda r: r.track_id)
+            if t - tr.samples[-1][0] <= cfg.lost_timeout
+        ]
+        fits: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        by_count: dict[int, list[_Track]] = {}
+        for tr in live:
+            by_count.setdefault(len(tr.samples), []).append(tr)
+        for count, group in by_count.items():
+            if count >= cfg.min_velocity_samples:
+                fits.update(_line_fits(group, count))
             else:
-                vel = np.zeros(2)
-                pos = s[-1, 1:].copy()
+                for tr in group:
+                    fits[tr.track_id] = (np.array(tr.samples[-1][1:]), np.zeros(2))
+        out = []
+        for tr in live:
+            pos, vel = fits[tr.track_id]
             out.append(
                 Track(
                     track_id=tr.track_id,
                     position=pos,
                     velocity=vel,
                     height=tr.height_sum / tr.height_n,
-                    t=last_t,
+                    t=tr.samples[-1][0],
                     age=t - tr.born,
                 )
             )
@@ -170,3 +167,23 @@ class PeopleTracker:
     def person_of(self, track_id: int) -> int | None:
         """Ground-truth person behind a track (for the trial and coder, never a controller)."""
         return self._owner.get(track_id)
+
+
+def _line_fits(group: list[_Track], count: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """(position, velocity) at each track's latest sample, by track id, from the least-squares
+    line through its `count` samples: the tracks of one length at once. The sums run over
+    each track's samples in the same order as for one track alone (the means through
+    np.add.reduce, as np.mean does; the two dot products one track at a time, through the
+    same BLAS calls), so a track's fit does not depend on which others share its length."""
+    s = np.array([list(tr.samples) for tr in group]).reshape(len(group), count, 3)
+    tt = s[:, :, 0] - s[:, -1:, 0]
+    t_mean = np.add.reduce(tt, axis=1) / count
+    tc = tt - t_mean[:, None]
+    p = s[:, :, 1:]
+    p_mean = np.add.reduce(p, axis=1) / count
+    dev = p - p_mean[:, None, :]
+    fits = {}
+    for k, tr in enumerate(group):
+        vel = (tc[k] @ dev[k]) / float(tc[k] @ tc[k])
+        fits[tr.track_id] = (p_mean[k] + vel * (0.0 - t_mean[k]), vel)
+    return fits

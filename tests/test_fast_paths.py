@@ -135,3 +135,46 @@ def test_a_warning_is_caught_at_the_next_step_and_restore_forgets_the_shortcut(
     world.data.qvel[0] = np.nan
     with pytest.raises(PhysicsError, match="NaN"):
         world.check()
+
+
+def _one_track_fit(samples: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """The tracker's least-squares line for one track, written out with np.mean."""
+    s = np.array(samples)
+    tt = s[:, 0] - s[-1, 0]
+    tc = tt - tt.mean()
+    vel = (tc @ (s[:, 1:] - s[:, 1:].mean(axis=0))) / float(tc @ tc)
+    return s[:, 1:].mean(axis=0) + vel * (0.0 - tt.mean()), vel
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    people=st.integers(1, 12),
+    samples=st.integers(1, 70),
+    window=st.sampled_from([0.5, 1.0, 2.0]),
+)
+def test_tracks_fitted_together_are_fitted_as_alone(
+    seed: int, people: int, samples: int, window: float
+) -> None:
+    """The frame fits the tracks of one length together; each comes out as its own fit would,
+    bit for bit, whichever others share its length (dropouts make the lengths differ)."""
+    from handing_sim.geometry import Geometry
+    from handing_sim.tracker import PeopleTracker, TrackerConfig
+
+    rng = np.random.default_rng(seed)
+    tracker = PeopleTracker(
+        TrackerConfig(velocity_window=window, dropout=0.2), Geometry(), np.random.default_rng(seed)
+    )
+    xy, v = rng.uniform(-3, 3, (people, 2)), rng.normal(0, 1, (people, 2))
+    ids, heights = np.arange(people) + 5, rng.uniform(1.5, 1.9, people)
+    for step in range(samples):
+        t = step / 30
+        tracker.observe(t, ids, xy + v * t, heights)
+    frame = tracker.frame(t)
+    for track in frame.tracks:
+        samples_of = tracker._tracks[tracker.person_of(track.track_id)].samples
+        if len(samples_of) >= tracker.config.min_velocity_samples:
+            pos, vel = _one_track_fit(list(samples_of))
+        else:
+            pos, vel = np.array(samples_of[-1][1:]), np.zeros(2)
+        assert np.array_equal(track.position, pos) and np.array_equal(track.velocity, vel)
