@@ -7,10 +7,11 @@ trials) in wall seconds with 1 and 2 workers.
 Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
 mj_step inside the trial, and everything else (crowd, tracker, controller, recording, coder).
 Three floors for the robot's simulated time: the trial's own mj_step time, the per-step cost of
-benchmarks/physics.py's 30-pedestrian hall, and mj_step alone on a fresh, empty world of the same
-scenario. Each is given for the whole trial (the warm-up counts as cost, not as simulated time)
-and for the part after the warm-up. Then the same trials as the experiment runs them, the two
-conditions of a trial sharing its warm-up and pick-up."""
+benchmarks/physics.py's 30-pedestrian hall (measured right after each trial, since a shared
+machine's speed drifts by a factor of two within minutes), and mj_step alone on a fresh, empty
+world of the same scenario. Each is given for the whole trial (the warm-up counts as cost, not
+as simulated time) and for the part after the warm-up. Then the same trials as the experiment
+runs them, the two conditions of a trial sharing its warm-up and pick-up."""
 
 from __future__ import annotations
 
@@ -36,6 +37,20 @@ from handing_sim.world import World
 physics_floor = runpy.run_path(str(Path(__file__).with_name("physics.py")))["measure"]
 
 _MJ_STEP = mujoco.mj_step  # unwrapped, for the floor
+
+
+def hall_physics(seconds: float, loaded: scenario.LoadedScenario) -> float:
+    """benchmarks/physics.py's floor (the hall with 30 pedestrian bodies, the robot driving)
+    for `seconds` of simulated time, measured now: on a shared machine the speed drifts by a
+    factor of two within minutes, so each trial is compared with a floor taken beside it."""
+    dt = 0.005
+    steps = max(1, round(seconds / dt))
+    timed, mujoco.mj_step = mujoco.mj_step, _MJ_STEP  # off the trials' stopwatch
+    try:
+        us, _ = physics_floor(steps, loaded.scenario.trial.pedestrian_slots, repeats=2)
+    finally:
+        mujoco.mj_step = timed
+    return us * 1e-6 * steps
 
 
 def bare_physics(seconds: float, loaded: scenario.LoadedScenario, repeats: int = 3) -> float:
@@ -107,7 +122,7 @@ def main() -> None:
     trial_module.TrialSession.warm_up = watch.wrap("warm-up", warming)
     for name, (owner, attr) in _PARTS.items():
         setattr(owner, attr, watch.wrap(name, originals[name]))
-    totals = {"sim": 0.0, "wall": 0.0, "floor": 0.0}
+    totals = {"sim": 0.0, "wall": 0.0, "floor": 0.0, "hall": 0.0}
     try:
         for k in range(args.trials):
             for cond in ("proposed", "frontal"):
@@ -119,14 +134,16 @@ def main() -> None:
                 phys = watch.get("mj_step") - before.get(("mj_step", False), 0.0)
                 sim = record["robot_time_s"]
                 floor = bare_physics(sim, loaded)
-                for key, value in zip(totals, (sim, wall, floor), strict=True):
+                hall = hall_physics(sim, loaded)
+                for key, value in zip(totals, (sim, wall, floor, hall), strict=True):
                     totals[key] += value
                 print(
                     f"{cond:9} trial {k}: {sim:5.1f} s simulated (+{loaded.scenario.trial.warmup_s}"
                     f" s crowd-only warm-up); wall {wall:5.2f} s = warm-up {warm:4.2f} + mj_step "
-                    f"{phys:4.2f} + rest {wall - warm - phys:4.2f}; floor {floor:4.2f} s; ratio "
-                    f"{wall / floor:4.2f}x whole, {(wall - warm) / floor:4.2f}x after warm-up; "
-                    f"{sim / wall:4.1f} sim s per wall s"
+                    f"{phys:4.2f} + rest {wall - warm - phys:4.2f}; floors: empty hall {floor:4.2f}"
+                    f" s, physics.py's hall {hall:4.2f} s; ratio {wall / hall:4.2f}x over the "
+                    f"hall, {wall / floor:4.2f}x over the empty hall, {(wall - warm) / floor:4.2f}x"
+                    f" after warm-up; {sim / wall:4.1f} sim s per wall s"
                 )
     finally:
         mujoco.mj_step = _MJ_STEP
@@ -135,14 +152,15 @@ def main() -> None:
             setattr(owner, attr, originals[name])
     wall, floor, warm = totals["wall"], totals["floor"], watch.get("warm-up")
     phys = watch.get("mj_step")
-    hall_us, _ = physics_floor(10000, loaded.scenario.trial.pedestrian_slots)
-    hall = hall_us * 1e-6 * totals["sim"] / world.dt
+    hall = totals["hall"]
+    hall_us = hall / (totals["sim"] / world.dt) * 1e6
     print(
         f"all {2 * args.trials} trials: {totals['sim']:.1f} s simulated in {wall:.2f} s wall "
         f"({totals['sim'] / wall:.1f} sim s per wall s). Wall time over physics (goal 1.5x): "
         f"{wall / phys:.2f}x over the trial's own mj_step ({phys:.2f} s), "
-        f"{wall / hall:.2f}x over benchmarks/physics.py's hall ({hall_us:.1f} us per step, "
-        f"{hall:.2f} s), {wall / floor:.2f}x over an empty hall ({floor:.2f} s); "
+        f"{wall / hall:.2f}x over benchmarks/physics.py's hall ({hall_us:.1f} us per step on "
+        f"average, each trial's taken beside it: {hall:.2f} s), {wall / floor:.2f}x over an empty "
+        f"hall ({floor:.2f} s); "
         f"after the warm-up: {(wall - warm) / phys:.2f}x, {(wall - warm) / hall:.2f}x, "
         f"{(wall - warm) / floor:.2f}x"
     )
@@ -179,25 +197,27 @@ def shared_pairs(
 ) -> None:
     """The same trials as an experiment runs them: both conditions of a trial back to back,
     the second starting from the first's warm-up and pick-up (trial.PrefixCache; the records
-    are the same), against each trial on its own, without the stopwatches, alternating. The
-    floor is still the bare physics of every condition's robot time, so the shared pick-up's
-    physics, run once, counts twice there."""
-    walls = {"alone": 0.0, "shared": 0.0}
+    are the same), against each trial on its own, without the stopwatches, alternating, each
+    trial's pair followed by its physics.py floor. The floor is the bare physics of every
+    condition's robot time, so the shared pick-up's physics, run once, counts twice there."""
+    walls = {"alone": 0.0, "shared": 0.0, "hall": 0.0}
     cache = PrefixCache()
     for k in range(trials):
+        sim = 0.0
         for mode, prefixes in (("alone", None), ("shared", cache)):
             for cond in ("proposed", "frontal"):
                 t0 = time.perf_counter()
-                run_trial(loaded.scenario, cond, k, 1, world=world, prefixes=prefixes)
+                record, _ = run_trial(loaded.scenario, cond, k, 1, world=world, prefixes=prefixes)
                 walls[mode] += time.perf_counter() - t0
-    alone, shared = walls["alone"], walls["shared"]
+                sim += record["robot_time_s"] / 2
+        walls["hall"] += hall_physics(sim, loaded)
+    alone, shared, hall = walls["alone"], walls["shared"], walls["hall"]
     print(
         f"the same {2 * trials} trials without stopwatches: {alone:.2f} s wall alone, "
         f"{shared:.2f} s as pairs sharing their warm-up and pick-up ({cache.hits} shared, "
-        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over the "
-        f"trials' own mj_step ({solo['phys']:.2f} s): {alone / solo['phys']:.2f}x alone, "
-        f"{shared / solo['phys']:.2f}x shared; over an empty hall ({solo['floor']:.2f} s): "
-        f"{alone / solo['floor']:.2f}x alone, {shared / solo['floor']:.2f}x shared"
+        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over "
+        f"benchmarks/physics.py's hall taken beside them ({hall:.2f} s): {alone / hall:.2f}x "
+        f"alone, {shared / hall:.2f}x shared"
     )
 
 
