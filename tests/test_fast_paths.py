@@ -178,3 +178,23 @@ def test_tracks_fitted_together_are_fitted_as_alone(
         else:
             pos, vel = np.array(samples_of[-1][1:]), np.zeros(2)
         assert np.array_equal(track.position, pos) and np.array_equal(track.velocity, vel)
+
+
+def test_the_slots_of_physics_rows_are_known_before_any_sync(world: World) -> None:
+    """physics_rows can answer 'everyone' before the crowd has packed its state for the physics
+    steps (someone who just left may still stand within reach); the slots the trial then hands
+    the monitor must be everyone's, not an empty list."""
+    from handing_sim.geometry import Geometry
+    from handing_sim.pedestrians.crowd import Crowd
+    from handing_sim.pedestrians.flows import FlowConfig
+    from handing_sim.pedestrians.params import PedestrianParams
+
+    world.reset()
+    crowd = Crowd(
+        Geometry(), FlowConfig(), PedestrianParams(), np.random.default_rng(2), 4, "midday"
+    )
+    assert crowd.populate(0.0, 3) == 3
+    crowd.step(0.0, None, np.zeros(2), np.zeros(2))  # drops any packed state, as every step does
+    _, _, _, _, slots = crowd.ground_truth()
+    assert crowd.slots_of(np.arange(3)) == slots.tolist()
+    assert sorted(crowd.slots_of(np.array([2, 0]))) == sorted([int(slots[2]), int(slots[0])])

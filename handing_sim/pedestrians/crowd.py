@@ -70,7 +70,6 @@ class _Pack:
     at_rest: np.ndarray  # (n,) bool, the hand hangs at its rest point
     hands: np.ndarray  # (n, 3) m, the hands as last synced
     shoulder_half: np.ndarray  # (n,) m, horizontal offset of the hanging hand
-    slots: np.ndarray  # (n,) MuJoCo slots
     rest_changes: int = 0  # how often `at_rest` changed (for the subsets' cached `active`)
 
 
@@ -538,7 +537,6 @@ class Crowd:
                 np.array([p.hand_at_rest for p in people], dtype=bool),
                 np.array([p.hand for p in people]).reshape(-1, 3),
                 np.array(half),
-                slots,
             )
         return self._pack
 
@@ -683,8 +681,9 @@ class Crowd:
         return frozenset(self._touching)
 
     def slots_of(self, rows: np.ndarray) -> list[int]:
-        """The MuJoCo slots of `rows` (from `physics_rows`)."""
-        return self._pack.slots[rows].tolist() if self._pack is not None else []
+        """The MuJoCo slots of `rows` (from `physics_rows`: indices into everyone in the hall,
+        in the order of `ground_truth` and of the pack)."""
+        return self._truth_arrays()[4][rows].tolist()
 
     def _contacts(self, world: Any, t: float) -> None:
         touching = set(world.robot_pedestrian_contacts())
