@@ -771,7 +771,7 @@ class World:
         # pairs costs less than array operations at every physics step.
         slot, robot = self._geom_slot_list, self._geom_is_robot_list
         hit = set()
-        for g1, g2 in d.contact.geom.tolist():
+        for g1, g2 in d.contact.geom[: d.ncon].tolist():
             s1, s2 = slot[g1], slot[g2]
             if s2 >= 0 and robot[g1]:
                 hit.add(s2)
