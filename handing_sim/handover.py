@@ -1,6 +1,8 @@
 """The physical handover rule (MODEL.md, issue 3): the flyer leaves the clip only after a
 pedestrian's hand and the clip's flyer site have stayed within 3 cm of each other for at least
-0.1 s. The monitor watches every slot's hand; the first to meet the rule takes the flyer."""
+0.1 s. The monitor watches every slot's hand (or those a caller knows can be near: the trial
+passes the people `Crowd.physics_rows` found within reach); the first to meet the rule takes
+the flyer."""
 
 from __future__ import annotations
 
