@@ -39,11 +39,11 @@ physics_floor = runpy.run_path(str(Path(__file__).with_name("physics.py")))["mea
 _MJ_STEP = mujoco.mj_step  # unwrapped, for the floor
 
 
-def hall_physics(seconds: float, loaded: scenario.LoadedScenario) -> float:
+def hall_physics(seconds: float, loaded: scenario.LoadedScenario, dt: float) -> float:
     """benchmarks/physics.py's floor (the hall with 30 pedestrian bodies, the robot driving)
     for `seconds` of simulated time, measured now: on a shared machine the speed drifts by a
-    factor of two within minutes, so each trial is compared with a floor taken beside it."""
-    dt = 0.005
+    factor of two within minutes, so each trial is compared with a floor taken beside it.
+    `dt`: the physics step of the trials' world."""
     steps = max(1, round(seconds / dt))
     timed, mujoco.mj_step = mujoco.mj_step, _MJ_STEP  # off the trials' stopwatch
     try:
@@ -134,7 +134,7 @@ def main() -> None:
                 phys = watch.get("mj_step") - before.get(("mj_step", False), 0.0)
                 sim = record["robot_time_s"]
                 floor = bare_physics(sim, loaded)
-                hall = hall_physics(sim, loaded)
+                hall = hall_physics(sim, loaded, world.dt)
                 for key, value in zip(totals, (sim, wall, floor, hall), strict=True):
                     totals[key] += value
                 print(
@@ -210,7 +210,7 @@ def shared_pairs(
                 record, _ = run_trial(loaded.scenario, cond, k, 1, world=world, prefixes=prefixes)
                 walls[mode] += time.perf_counter() - t0
                 sim += record["robot_time_s"] / 2
-        walls["hall"] += hall_physics(sim, loaded)
+        walls["hall"] += hall_physics(sim, loaded, world.dt)
     alone, shared, hall = walls["alone"], walls["shared"], walls["hall"]
     print(
         f"the same {2 * trials} trials without stopwatches: {alone:.2f} s wall alone, "

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from handing_sim import __version__, emulator
-from handing_sim.errors import UserError
+from handing_sim.errors import require_same
 from handing_sim.givers import STRATEGIES, observed_table, simulate
 from handing_sim.pedestrians.calibrated import PRIORS
 from handing_sim.pedestrians.params import PedestrianParams
@@ -109,13 +109,13 @@ def calibrate(
         "scenario_sha256": loaded.sha256,
     }
     if study.trials:
-        stored = study.user_attrs.get("design", {})
-        for key, value in design.items():
-            if stored.get(key) != value:
-                raise UserError(
-                    f"{out / 'calibration.db'}: design {key} is {stored.get(key)!r}, this run's "
-                    f"is {value!r}; continue with the same settings or use a new --out"
-                )
+        require_same(
+            str(out / "calibration.db"),
+            study.user_attrs.get("design", {}),
+            design,
+            "design ",
+            "; continue with the same settings or use a new --out",
+        )
     study.set_user_attr("sampler", sampler)
     study.set_user_attr("design", design)
 

@@ -21,6 +21,20 @@ class ScenarioError(UserError):
         self.file, self.key, self.problem = file, key, problem
 
 
+def require_same(
+    source: str, stored: object, wanted: dict[str, object], name: str, advice: str
+) -> None:
+    """Raise a UserError naming `source` and the first field of `wanted` whose value `stored`
+    (a dict, or anything unreadable as one) does not have: a resumed run must be made with the
+    settings its stored results were made with. `name` prefixes the field in the message."""
+    have = stored if isinstance(stored, dict) else {}
+    for key, value in wanted.items():
+        if not isinstance(stored, dict) or have.get(key) != value:
+            raise UserError(
+                f"{source}: {name}{key} is {have.get(key)!r}, this run's is {value!r}{advice}"
+            )
+
+
 class AssetError(UserError):
     """A missing asset or one that MuJoCo cannot compile."""
 

@@ -16,7 +16,7 @@ from typing import Any
 
 from handing_sim import __version__
 from handing_sim.batch import ResultsFile, Task, run_tasks, save_recording
-from handing_sim.errors import UserError
+from handing_sim.errors import UserError, require_same
 from handing_sim.pedestrians.calibrated import default_params
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.reactions import REACTIONS, Reaction
@@ -205,13 +205,14 @@ def claim_folder(
             stored = json.loads(path.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise UserError(f"{path}: not valid JSON ({exc})") from None
-        for key, value in identity.items():
-            if not isinstance(stored, dict) or stored.get(key) != value:
-                have = stored.get(key) if isinstance(stored, dict) else None
-                raise UserError(
-                    f"{path}: {key} is {have!r}, this run's is {value!r}: the folder holds "
-                    "another run's records; resume with the same settings or use a new --out"
-                )
+        require_same(
+            str(path),
+            stored,
+            identity,
+            "",
+            ": the folder holds another run's records; resume with the same settings or use a "
+            "new --out",
+        )
     else:
         for (condition, k), row in sorted(done.items()):
             want = trial_seed_int(loaded.scenario.name, k, identity["seed"])

@@ -111,7 +111,7 @@ class Geometry:
         p = np.asarray(points, dtype=float)
         ok = self.free(p, margin)
         walkways = self._walkways
-        if self.approach <= 0.0 or walkways is None:
+        if walkways is None:  # no walkway (approach 0, or no opening at an end)
             return ok
         # Every walkway at once (this runs at the tracker's rate): along the hall's length,
         # depth is -x - L/2 beyond the west wall and x - L/2 beyond the east.

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from handing_sim.config import bounded
+from handing_sim.vecmath import row_norms
 
 if TYPE_CHECKING:
     from handing_sim.world import World
@@ -63,7 +64,7 @@ class HandoverMonitor:
             return None
         if slots is None:
             d = world.ped_hand_positions() - world.hand_position()
-            inside = np.sqrt((d * d).sum(axis=1)) <= self.radius_m  # norm, without its checks
+            inside = row_norms(d, axis=1) <= self.radius_m
         else:
             # A few hands at every physics step: plain floats, in the same operations (and
             # order of the sum) as the array version, so both give the same answer.

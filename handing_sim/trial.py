@@ -384,7 +384,6 @@ class TrialSession:
                     self.handover_t = ts
                     self.handover_person = crowd.person_at_slot(slot)
                     crowd.on_handover(slot, ts)
-                    slots = None  # the people changed; any hand again
             world.check()
         world.place_flyer()
 

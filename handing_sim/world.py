@@ -101,7 +101,7 @@ class WorldSnapshot:
     data: mujoco.MjData
     geoms: tuple[np.ndarray, ...]  # the model's _SHAPE_FIELDS
     flyer_holder: int | None
-    warnings: int
+    warnings: bytes  # the warning counts last accepted (World.check_warnings)
     ped_active: np.ndarray
     ped_height: np.ndarray
     actuators: dict[str, Any]
@@ -310,16 +310,17 @@ class World:
         # physics step: a property lookup through the bindings costs as much as the read.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._mocap_pos, self._site_xpos = self.data.mocap_pos, self.data.site_xpos
-        self._warn_seen: bytes | None = None  # the warning counts `check` last found unchanged
+        self._warn_seen = b""  # the warning counts last accepted; set by reset
         self._ped_height = np.full(self.n_pedestrians, PED_DEFAULT_HEIGHT)
         self._ped_active = np.zeros(self.n_pedestrians, dtype=bool)
         # Which geoms belong to the robot (its subtree), and which slot owns a pedestrian geom.
         body_root = m.body_rootid[m.geom_bodyid]
         self._geom_is_robot = body_root == self._root_body
-        self._geom_slot = np.full(m.ngeom, -1, dtype=int)
-        self._geom_slot[self._ped_torso] = np.arange(self.n_pedestrians)
-        self._geom_slot[self._ped_head] = np.arange(self.n_pedestrians)
-        self._geom_slot_list: list[int] = self._geom_slot.tolist()
+        geom_slot = np.full(m.ngeom, -1, dtype=int)
+        geom_slot[self._ped_torso] = np.arange(self.n_pedestrians)
+        geom_slot[self._ped_head] = np.arange(self.n_pedestrians)
+        # Lists: robot_pedestrian_contacts looks them up per contact in plain Python.
+        self._geom_slot_list: list[int] = geom_slot.tolist()
         self._geom_is_robot_list: list[bool] = self._geom_is_robot.tolist()
         self._chassis = m.geom("chassis").id
         self._key_home = m.key("home").id
@@ -428,11 +429,9 @@ class World:
             self.deactivate_pedestrian(k)
         self._flyer_holder = None
         self.actuators.reset()
-        self._warnings = 0
         mujoco.mj_forward(m, d)
         self.place_flyer()
-        self._warnings = int(self._warn_count.sum())
-        self._warn_seen = None
+        self._warn_seen = self._warn_count.tobytes()
 
     def snapshot(self) -> WorldSnapshot:
         """Everything a trial changes in this world: mjData, the pedestrian bodies' shapes,
@@ -443,7 +442,7 @@ class World:
             data=copy.copy(self.data),
             geoms=tuple(getattr(m, name).copy() for name in _SHAPE_FIELDS),
             flyer_holder=self._flyer_holder,
-            warnings=self._warnings,
+            warnings=self._warn_seen,
             ped_active=self._ped_active.copy(),
             ped_height=self._ped_height.copy(),
             actuators=self.actuators.state(),
@@ -460,8 +459,7 @@ class World:
         for name, src in zip(_SHAPE_FIELDS, snap.geoms, strict=True):
             getattr(m, name)[:] = src
         self._flyer_holder = snap.flyer_holder
-        self._warnings = snap.warnings
-        self._warn_seen = None
+        self._warn_seen = snap.warnings
         self._ped_active[:] = snap.ped_active
         self._ped_height[:] = snap.ped_height
         self.actuators.set_state(snap.actuators)
@@ -505,15 +503,11 @@ class World:
     def check_warnings(self) -> None:
         """Raise PhysicsError on a MuJoCo warning since the last check (the per-step part of
         `check`: MuJoCo itself warns, at the next step, of a NaN in qpos or qvel)."""
+        # The counts only grow between resets: any change is a new warning, reported once.
         seen = self._warn_count.tobytes()
-        if seen == self._warn_seen:
-            return
-        count = int(self._warn_count.sum())
-        if count != self._warnings:
-            self._warnings = count
-            self._warn_seen = None
+        if seen != self._warn_seen:
+            self._warn_seen = seen
             raise PhysicsError(f"t = {self.data.time:.3f} s: MuJoCo warning {self._warning_name()}")
-        self._warn_seen = seen
 
     def _warning_name(self) -> str:
         numbers = self.data.warning.number

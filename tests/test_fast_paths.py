@@ -112,7 +112,7 @@ def test_robot_contacts_are_the_array_versions(world: World) -> None:
     world.step(5)
     d = world.data
     geoms = d.contact.geom[: d.ncon]
-    slot = world._geom_slot[geoms]
+    slot = np.array(world._geom_slot_list)[geoms]
     robot = world._geom_is_robot[geoms]
     hit = np.concatenate([slot[robot[:, 0], 1], slot[robot[:, 1], 0]])
     expected = sorted({int(s) for s in hit if s >= 0})
@@ -120,7 +120,7 @@ def test_robot_contacts_are_the_array_versions(world: World) -> None:
     assert world.robot_pedestrian_contacts() == expected
 
 
-def test_a_warning_is_caught_at_the_next_step_and_restore_forgets_the_shortcut(
+def test_a_warning_is_caught_once_and_restore_returns_to_the_snapshots_counts(
     world: World,
 ) -> None:
     world.reset()

@@ -70,7 +70,6 @@ class _Pack:
     at_rest: np.ndarray  # (n,) bool, the hand hangs at its rest point
     hands: np.ndarray  # (n, 3) m, the hands as last synced
     shoulder_half: np.ndarray  # (n,) m, horizontal offset of the hanging hand
-    rest_changes: int = 0  # how often `at_rest` changed (for the subsets' cached `active`)
 
 
 @dataclass
@@ -93,8 +92,9 @@ class _Subset:
     points: np.ndarray  # (2m, 3) positions, in the same order
     placed: bool = False  # orientations written
     hand_moved: bool = False  # some hand left its rest height in `points`
-    # The rows whose hands need the arm model, for (pack.rest_changes, flyer in the clip).
-    active: tuple[tuple[int, bool], list[int]] | None = None
+    # (flyer in the clip, the rows whose hands need the arm model then); None once a hand's
+    # at_rest changes
+    active: tuple[bool, list[int]] | None = None
 
 
 class Crowd:
@@ -612,9 +612,8 @@ class Crowd:
         onset_s = self.params.hand.reach_onset.value
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
-        key = (pk.rest_changes, in_clip)
-        if sub.active is None or sub.active[0] != key:
-            sub.active = (key, np.flatnonzero(reaching | ~pk.at_rest[sel]).tolist())
+        if sub.active is None or sub.active[0] != in_clip:
+            sub.active = (in_clip, np.flatnonzero(reaching | ~pk.at_rest[sel]).tolist())
         for j in sub.active[1]:
             k = int(sub.index[j])
             p, q = pk.people[k], xy[j]
@@ -638,7 +637,7 @@ class Crowd:
             p.hand_at_rest = rest_now
             if pk.at_rest[k] != rest_now:
                 pk.at_rest[k] = rest_now
-                pk.rest_changes += 1
+                sub.active = None  # this loop's list stays as it was
             points[m + j] = hand
             sub.hand_moved = True
         pk.hands[sel] = points[m:]

@@ -139,9 +139,13 @@ class Percept:
     giver_is_robot: bool
 
 
-def heading_of(velocity: np.ndarray, yaw: float, min_speed: float = 0.2) -> np.ndarray:
-    """Unit walking direction: from the velocity when moving, else from the facing yaw."""
-    speed = float(np.hypot(velocity[0], velocity[1]))
+def heading_of(
+    velocity: np.ndarray, yaw: float, min_speed: float = 0.2, speed: float | None = None
+) -> np.ndarray:
+    """Unit walking direction: from the velocity when moving, else from the facing yaw.
+    `speed`: the velocity's length, when the caller has it already."""
+    if speed is None:
+        speed = float(np.hypot(velocity[0], velocity[1]))
     if speed >= min_speed:
         return np.asarray(velocity, dtype=float) / speed
     return np.array([math.cos(yaw), math.sin(yaw)])
@@ -173,12 +177,7 @@ def perceive(
     r = giver.position - xy
     distance = float(np.hypot(r[0], r[1]))
     my_speed = float(np.hypot(velocity[0], velocity[1]))
-    # heading_of(velocity, yaw), reusing the speed
-    u = (
-        np.asarray(velocity, dtype=float) / my_speed
-        if my_speed >= 0.2
-        else np.array([math.cos(yaw), math.sin(yaw)])
-    )
+    u = heading_of(velocity, yaw, speed=my_speed)
     n = np.array([-u[1], u[0]])
     cos_b = float(np.dot(r, u)) / distance if distance > 1e-9 else 1.0
     bearing = math.acos(max(-1.0, min(1.0, cos_b)))
