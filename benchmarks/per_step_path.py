@@ -56,13 +56,10 @@ class _Census:
         ) -> np.ndarray:
             rows = fn(crowd, world, centre, radius, body_radius, hand_slack, horizon)
             if self.current is not None and len(rows) and crowd._people and not crowd._deactivate:
-                # physics_rows' own test, split into its two reasons.
-                pk = crowd._packed(world)
+                # physics_rows' distance test alone; the rest of its rows are hands in motion.
                 c = np.asarray(centre, dtype=float)[:2]
-                travel = np.hypot(pk.vel[:, 0], pk.vel[:, 1]) * horizon
-                gap = np.hypot(pk.xy[:, 0] - c[0], pk.xy[:, 1] - c[1]) - travel
-                reach = np.maximum(body_radius, pk.shoulder_half + hand_slack)
-                self.current["bound"] = bool((gap <= radius + reach).any())
+                near = crowd.within_bound(world, c, radius, body_radius, hand_slack, horizon)
+                self.current["bound"] = bool(near.any())
             elif self.current is not None:
                 self.current["bound"] = len(rows) > 0
             return rows

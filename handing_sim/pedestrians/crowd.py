@@ -576,11 +576,27 @@ class Crowd:
         if not self._people:
             return np.empty(0, dtype=int)
         pk = self._packed(world)
+        near = self.within_bound(world, centre, radius, body_radius, hand_slack, horizon)
+        active = (pk.reach & (world.flyer_holder() is None)) | ~pk.at_rest
+        return np.flatnonzero(near | active)
+
+    def within_bound(
+        self,
+        world: Any,
+        centre: np.ndarray,
+        radius: float,
+        body_radius: float,
+        hand_slack: float,
+        horizon: float,
+    ) -> np.ndarray:
+        """Mask over everyone in the hall (the pack's order): whose body or hanging hand could
+        come within `radius` of `centre` in `horizon` s, walking in any direction (the distance
+        part of `physics_rows`, without the hands in motion)."""
+        pk = self._packed(world)
         travel = np.hypot(pk.vel[:, 0], pk.vel[:, 1]) * horizon
         gap = np.hypot(pk.xy[:, 0] - centre[0], pk.xy[:, 1] - centre[1]) - travel
         reach = np.maximum(body_radius, pk.shoulder_half + hand_slack)
-        active = (pk.reach & (world.flyer_holder() is None)) | ~pk.at_rest
-        return np.flatnonzero((gap <= radius + reach) | active)
+        return gap <= radius + reach
 
     def sync_world(self, world: Any, t: float, rows: np.ndarray | None = None) -> None:
         """Move the MuJoCo pedestrians to time `t` (at every physics step): everyone, or only
