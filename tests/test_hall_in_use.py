@@ -3,6 +3,8 @@ its routes, against the numbers the process implies by hand; its place in a tria
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -13,8 +15,9 @@ from handing_sim.core.errors import ScenarioError
 from handing_sim.core.geometry import Box, Geometry, Opening
 from handing_sim.pedestrians.crowd import Crowd
 from handing_sim.pedestrians.flows import FlowConfig
-from handing_sim.pedestrians.hall_in_use import draw_walking
+from handing_sim.pedestrians.hall_in_use import WalkedPast, draw_walking
 from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.pedestrians.percept import GiverAppearance
 from handing_sim.sim import scenario
 
 RATE = 12.0 / 60.0  # arrival events per second
@@ -236,3 +239,60 @@ def test_a_settle_as_long_as_the_warm_up_is_the_simulated_warm_up(drawn_field):
     a, b = states
     assert len(a.ids) > 0 and np.array_equal(a.ids, b.ids)
     assert np.array_equal(a.xy, b.xy) and np.array_equal(a.vel, b.vel)
+
+
+def standing_giver(is_robot: bool) -> GiverAppearance:
+    """A giver standing 1 m beyond the east door, looking further east (never at the walkers,
+    who come towards it from the west): every walker has it in view, with no gaze and no
+    approach, so noticing runs at the base rate (behaviour.notice_hazard)."""
+    return GiverAppearance(
+        t=0.0,
+        position=np.array([7.0, 0.0]),
+        velocity=np.zeros(2),
+        yaw=0.0,
+        radius=0.3,
+        head_position=np.array([7.0, 0.0, 1.2]),
+        gaze_direction=np.array([1.0, 0.0, 0.0]),
+        hand_position=np.array([7.2, -0.2, 0.8]),
+        flyer_position=np.array([7.2, -0.2, 0.8]),
+        flyer_in_hand=True,
+        hand_forward_m=0.0,
+        please_times=(),
+        is_robot=is_robot,
+    )
+
+
+def test_a_drawn_mind_has_noticed_as_often_as_its_walk_in_view_implies():
+    # Each walker saw the giver at the base rate h from its first 10 Hz step at or after its
+    # arrival to now: P(noticed) = 1 - exp(-h dt n) for its n steps (one draw a step).
+    params = PedestrianParams()
+    h, dt = params.noticing.base_rate.value, params.locomotion.time_step.value
+    seen = WalkedPast(standing_giver(is_robot=False), since=-60.0, now=0.0)
+    expected, noticed, var = 0.0, 0, 0.0
+    for seed in range(150):
+        crowd = Crowd(NARROW, flow(), params, np.random.default_rng(seed), 100, "midday")
+        for g in draw(flow(), seed=seed):
+            crowd.enter_walking(g.group, g.xy, seen)
+        for rec in crowd.log.values():
+            n = np.ceil((0.0 - rec.spawned_t) / dt - 1e-9) if rec.spawned_t > -60 else 600
+            p = 1.0 - np.exp(-h * dt * n)
+            expected, var = expected + p, var + p * (1 - p)
+            if rec.noticed_t is not None:
+                noticed += 1
+                assert rec.spawned_t <= rec.noticed_t < 0.0  # on the way, before now
+    assert var > 10  # enough walkers for the check to mean something
+    assert abs(noticed - expected) < 4 * np.sqrt(var)
+
+
+def test_a_drawn_mind_that_never_had_the_giver_in_view_has_not_noticed_it():
+    behind = dataclasses.replace(
+        standing_giver(is_robot=True),
+        position=np.array([-7.5, 0.0]),
+        head_position=np.array([-7.5, 0.0, 1.2]),
+    )
+    seen = WalkedPast(behind, since=-60.0, now=0.0)
+    crowd = Crowd(NARROW, flow(), PedestrianParams(), np.random.default_rng(1), 100, "midday")
+    groups = draw(flow(), seed=1)
+    for g in groups:
+        crowd.enter_walking(g.group, g.xy, seen)
+    assert groups and all(rec.noticed_t is None for rec in crowd.log.values())

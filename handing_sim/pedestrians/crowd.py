@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -19,6 +19,7 @@ from handing_sim.core.vecmath import row_norms
 from handing_sim.pedestrians.anticipation import give_way
 from handing_sim.pedestrians.behaviour import Intent, Mind, Mode
 from handing_sim.pedestrians.flows import FlowConfig, GroupArrival, Traits, draw_group
+from handing_sim.pedestrians.hall_in_use import WalkedPast
 from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.log import BehaviourStep, PersonRecord
 from handing_sim.pedestrians.model import CrowdState
@@ -653,15 +654,57 @@ class Crowd:
             "scripted",
         ).pid
 
-    def enter_walking(self, group: GroupArrival, xy: np.ndarray) -> None:
+    def enter_walking(
+        self, group: GroupArrival, xy: np.ndarray, seen: WalkedPast | None = None
+    ) -> None:
         """Place a group that arrived at `group.t` and has walked to `xy` (k, 2), walking on
-        towards its goals at its free speed (a hall in use: handing_sim.pedestrians.hall_in_use)."""
+        towards its goals at its free speed (a hall in use: handing_sim.pedestrians.hall_in_use).
+        With `seen`, each member's mind first lives through the walk it was drawn to have had
+        (`recall_walk`)."""
         first = self._next_pid
         self._spawn_group(group, group.t, np.asarray(xy, dtype=float))
         for pid in range(first, self._next_pid):
             p = self._people[pid]
             d = p.goal - p.xy
             p.vel = d / max(float(np.hypot(*d)), 1e-9) * p.traits.free_speed
+            if seen is not None:
+                self.recall_walk(p, group.starts[pid - first], group.t, seen)
+
+    def recall_walk(self, p: _Person, start: np.ndarray, arrived: float, seen: WalkedPast) -> None:
+        """Run `p`'s mind over the 10 Hz steps of the walk it was drawn to have had: from
+        `start` at time `arrived` straight to where it stands now, at the velocity it walks on
+        with, seeing the giver as `seen` has it. A person placed mid-walk has had the giver in
+        view on the way (or not, if it entered behind it), so its noticing, and what noticing
+        leads to (a wish to watch a robot), has had as long to happen as in a simulated
+        warm-up; the percepts are those of the free walk (no hearing: the giver says nothing
+        before a trial), and the intents are not acted on before `seen.now`."""
+        pp, dt = self.params, self.dt
+        # The simulated warm-up's steps: the first at or after the arrival (`_spawn_due`).
+        k0 = math.ceil((arrived - seen.since) / dt - 1e-9)
+        k1 = math.ceil((seen.now - seen.since) / dt - 1e-9)
+        if k1 <= k0:
+            return
+        times = seen.since + np.arange(k0, k1) * dt
+        span = seen.now - arrived
+        share = np.clip((times - arrived) / span, 0.0, 1.0) if span > 0 else np.ones(len(times))
+        xy = start + (p.xy - start) * share[:, None]
+        n = len(times)
+        percepts = perceive_all(
+            seen.now,
+            xy,
+            np.tile(p.vel, (n, 1)),
+            [p.yaw] * n,
+            [p.body] * n,
+            [p.traits.free_speed] * n,
+            [None] * n,
+            seen.giver,
+            pp.perception,
+            pp.obstruction,
+        )
+        for t, percept in zip(times.tolist(), percepts, strict=True):
+            if p.mind.settled:  # as in `step`
+                break
+            p.mind.update(t, dt, None if percept is None else replace(percept, t=t))
 
     def stop_arrivals(self) -> None:
         """No more arrivals (scripted scenes)."""

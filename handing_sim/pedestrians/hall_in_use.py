@@ -28,6 +28,7 @@ import numpy as np
 
 from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.flows import FlowConfig, GroupArrival, arrival_times, draw_group
+from handing_sim.pedestrians.percept import GiverAppearance
 
 # m: the clearance the crowd keeps at an entry (two body radii and a gap); a drawn person keeps
 # it from the others, and this much from walls and boxes.
@@ -37,6 +38,17 @@ BODY_CLEARANCE = 0.3
 PATH_STEP = 0.1
 # m: the crowd removes a person this far beyond the walkable floor's edge (crowd._despawn).
 LEAVE_MARGIN = -0.2
+
+
+@dataclass(frozen=True)
+class WalkedPast:
+    """What people placed mid-walk have seen on the way (`Crowd.enter_walking`): the giver as
+    it stood (`giver`: a robot standing at home through the warm-up) from time `since` (the
+    warm-up's first 10 Hz step) to `now` (when they are placed)."""
+
+    giver: GiverAppearance
+    since: float
+    now: float
 
 
 @dataclass(frozen=True)

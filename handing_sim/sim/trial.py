@@ -29,7 +29,7 @@ from handing_sim.core.seeding import condition_seed, flow_seed, trial_seed_int
 from handing_sim.core.tracks import TrackFrame
 from handing_sim.core.vecmath import row_norms
 from handing_sim.pedestrians import registry
-from handing_sim.pedestrians.hall_in_use import draw_walking
+from handing_sim.pedestrians.hall_in_use import WalkedPast, draw_walking
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.robot.actuators import Actuators
@@ -188,6 +188,8 @@ class TrialSession:
         the flow's stream, handing_sim.pedestrians.hall_in_use); returns that time."""
         cfg, flow, loco = self.scenario.trial, self.scenario.pedestrians, self.params.locomotion
         t0 = -min(cfg.settle_s, cfg.warmup_s)
+        # The robot stood at home through the drawn part, as it does through a simulated one.
+        seen = WalkedPast(giver_appearance(self.world, t0, (), self.is_robot), -cfg.warmup_s, t0)
         for walking in draw_walking(
             flow,
             self.scenario.hall,
@@ -199,7 +201,7 @@ class TrialSession:
             goal_radius=loco.goal_radius.value,
             capacity=self.world.n_pedestrians,
         ):
-            self.crowd.enter_walking(walking.group, walking.xy)  # type: ignore[attr-defined]
+            self.crowd.enter_walking(walking.group, walking.xy, seen)  # type: ignore[attr-defined]
         return t0
 
     def pick_up(self, duration: float) -> None:
