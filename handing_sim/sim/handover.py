@@ -81,11 +81,11 @@ class HandoverMonitor:
         """The dwell part of the rule at time `t` for `n` slots: `inside` (n,) says whose hands
         are within the radius (None: the flyer is not in the clip). Returns the slot that takes
         the flyer now, else None; the caller hands it over."""
+        if inside is None or not inside.any():  # the common case: nobody's hand at the flyer
+            self._since = None  # every dwell forgotten (the next hand inside starts afresh)
+            return None
         if self._since is None or self._since.shape[0] != n:
             self._since = np.full(n, np.nan)
-        if inside is None or not inside.any():  # the common case: nobody's hand at the flyer
-            self._since[:] = np.nan
-            return None
         self._since[~inside] = np.nan
         entering = inside & np.isnan(self._since)
         self._since[entering] = t

@@ -27,6 +27,7 @@ import copy
 import itertools
 import math
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -137,6 +138,8 @@ class SlotPool:
     def update(self, state: CrowdState) -> tuple[list[int], list[tuple[int, float]]]:
         """Follow `state`: (slots of those who left, (slot, height) of those who entered)."""
         present = set(state.ids.tolist())
+        if present == self.slot_of.keys():  # the common case: the same people as before
+            return [], []
         left = [s for pid, s in self.slot_of.items() if pid not in present]
         for slot in left:
             del self.slot_of[self._person_at.pop(slot)]
@@ -163,7 +166,8 @@ class SlotPool:
 @dataclass
 class _Pack:
     """A `CrowdState` laid out for the 200 Hz writes, with everyone's hands (the hands are the
-    simulation's: they follow the flyer at every physics step)."""
+    simulation's: they follow the flyer at every physics step). What the arm model reads of one
+    person at every physics step is in plain lists: indexing numpy per element costs more."""
 
     state: CrowdState
     slots: np.ndarray  # (n,) the MuJoCo slot of each row
@@ -171,38 +175,66 @@ class _Pack:
     rest: np.ndarray  # (n, 2) m, rest hand offset from the body centre
     body_ids: np.ndarray
     hand_ids: np.ndarray
-    at_rest: np.ndarray  # (n,) bool, the hand hangs at its rest point
+    at_rest: list[bool]  # the hand hangs at its rest point
     hands: np.ndarray  # (n, 3) m, the hands as last written
     yaw: list[float]
     shoulder_half: list[float]
     shoulder_height: list[float]
     arm_length: list[float]
     wrist: list[float]
+    reaching: list[bool]
+    # by row, computed when first needed: how near the flyer must be for the hand to set off
+    # (the walking speed is the state's, constant until the next one)
+    onset: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass
 class _Subset:
-    """Some rows of a `_Pack`, with the buffer their bodies' and hands' positions are written
-    through (kept while the same rows are written at every physics step of a control step)."""
+    """Some rows of a `_Pack` (all of them for `rows` None), with their mocap indices, and their
+    positions at the times `PedestrianBodies.prepare` announced (kept while the same rows are
+    written at every physics step of a control step)."""
 
     pack: _Pack
     rows: np.ndarray | None
     sel: slice | np.ndarray
+    index: list[int]  # the pack's row of each
     xy: np.ndarray
     vel: np.ndarray
     rest: np.ndarray
     wrist: np.ndarray
-    reach: np.ndarray
-    no_reach: np.ndarray  # all False: nobody reaches once the flyer has left the clip
-    index: np.ndarray
     ids: np.ndarray  # mocap indices: the bodies, then the hands
     quats: np.ndarray  # their orientations, in the same order
-    points: np.ndarray  # (2m, 3) positions, in the same order
     placed: bool = False  # orientations written
-    hand_moved: bool = False  # some hand left its rest height in `points`
+    times: tuple[float, ...] = ()  # the prepared times, in the order they are synced
+    table: np.ndarray | None = None  # (len(times), 2m, 3): `positions` at `times`
+    next: int = 0  # the index into `times` of the next sync
     # (flyer in the clip, the rows whose hands need the arm model then); None once a hand's
     # at_rest changes
     active: tuple[bool, list[int]] | None = None
+
+    def positions(self, hs: list[float]) -> np.ndarray:
+        """Positions (len(hs), 2m, 3) `hs` s into the state, for `place_pedestrian_points`: the
+        bodies in the first m rows (on the floor, along their velocities), the hands in the last
+        m (hanging at rest beside the hip). The same elementwise operations as one time at a
+        time: body xy + vel * h, hand body + rest offset."""
+        m = len(self.index)
+        out = np.empty((len(hs), 2 * m, 3))
+        body = out[:, :m, :2]
+        np.multiply(self.vel, np.array(hs).reshape(-1, 1, 1), out=body)
+        np.add(self.xy, body, out=body)
+        np.add(body, self.rest, out=out[:, m:, :2])
+        out[:, :m, 2] = 0.0
+        out[:, m:, 2] = self.wrist
+        return out
+
+    def positions_at(self, t: float) -> np.ndarray:
+        """`positions` at time `t` (2m, 3): the prepared ones if `t` is the next prepared time
+        (each is handed out once: the caller writes the moving hands into it)."""
+        k = self.next
+        if self.table is not None and k < len(self.times) and self.times[k] == t:
+            self.next = k + 1
+            return self.table[k]
+        return self.positions([self.pack.state.since(t)])[0]
 
 
 @dataclass
@@ -210,7 +242,7 @@ class _BodiesState:
     """What `PedestrianBodies` carries from one control step to the next."""
 
     pool: SlotPool
-    hands: dict[int, np.ndarray] = field(default_factory=dict)  # by person id
+    hands: dict[int, list[float]] = field(default_factory=dict)  # by person id: x, y, z
     at_rest: dict[int, bool] = field(default_factory=dict)
 
 
@@ -246,22 +278,22 @@ class PedestrianBodies:
         """Write the pack's hands back by person (before it is dropped or copied)."""
         pk = self._pack
         if pk is not None:
-            hands, at_rest = self._keep.hands, self._keep.at_rest
-            for pid, hand, rest in zip(
-                pk.state.ids.tolist(), pk.hands, pk.at_rest.tolist(), strict=True
-            ):
-                hands[pid], at_rest[pid] = hand.copy(), rest
+            ids = pk.state.ids.tolist()
+            self._keep.hands.update(zip(ids, pk.hands.tolist(), strict=True))
+            self._keep.at_rest.update(zip(ids, pk.at_rest, strict=True))
 
     def begin(self, state: CrowdState, t: float) -> None:
         """A new 10 Hz state at time `t`: who left and entered is applied at the next `sync`."""
         self._flush()
         keep = self._keep
         left, entered = keep.pool.update(state)
-        present = keep.pool.slot_of
-        for pid in [p for p in keep.hands if p not in present]:
-            del keep.hands[pid], keep.at_rest[pid]
-        self._leaving.extend(left)
-        self._entering = [(s, h) for s, h in self._entering if s not in left] + entered
+        if left:  # everyone else with a hand is still present
+            present = keep.pool.slot_of
+            for pid in [p for p in keep.hands if p not in present]:
+                del keep.hands[pid], keep.at_rest[pid]
+            self._leaving.extend(left)
+            self._entering = [(s, h) for s, h in self._entering if s not in left]
+        self._entering.extend(entered)
         self._t_hand = float(t)
         self._pack = self._build(state)
 
@@ -275,11 +307,14 @@ class PedestrianBodies:
         rest = np.array(
             [(-math.sin(y) * s, math.cos(y) * s) for y, s in zip(yaw, half, strict=True)]
         ).reshape(-1, 2)
+        hands, at_rest = keep.hands, keep.at_rest
         for k, pid in enumerate(ids):
-            if pid not in keep.hands:  # a newcomer's hand hangs at rest
-                keep.hands[pid] = self._rest_hand(yaw[k], half[k], wrist[k], state.xy[k])
-                keep.at_rest[pid] = True
-        slots = np.array([keep.pool.slot_of[pid] for pid in ids], dtype=int)
+            if pid not in hands:  # a newcomer's hand hangs at rest
+                xy = state.xy[k].tolist()
+                hands[pid] = self._rest_hand(yaw[k], half[k], wrist[k], xy).tolist()
+                at_rest[pid] = True
+        slot_of = keep.pool.slot_of
+        slots = np.array([slot_of[pid] for pid in ids], dtype=int)
         body_ids, hand_ids = world.pedestrian_mocap_ids(slots)
         return _Pack(
             state,
@@ -288,13 +323,14 @@ class PedestrianBodies:
             rest,
             body_ids,
             hand_ids,
-            np.array([keep.at_rest[pid] for pid in ids], dtype=bool),
-            np.array([keep.hands[pid] for pid in ids]).reshape(-1, 3),
+            [at_rest[pid] for pid in ids],
+            np.array([hands[pid] for pid in ids]).reshape(-1, 3),
             yaw,
             half,
             state.shoulder_height.tolist(),
             state.arm_length.tolist(),
             wrist,
+            state.reaching.tolist(),
         )
 
     # -- queries ---------------------------------------------------------------------------
@@ -318,7 +354,7 @@ class PedestrianBodies:
         """A person's hand (3,), as last written."""
         self._flush()
         hand = self._keep.hands.get(person_id)
-        return None if hand is None else hand.copy()
+        return None if hand is None else np.array(hand)
 
     def leaving_within(
         self, centre: np.ndarray, radius: float, body_radius: float, slack: float
@@ -357,86 +393,112 @@ class PedestrianBodies:
         back to rest."""
         pk = self._pack
         assert pk is not None
-        return (pk.state.reaching & (self.world.flyer_holder() is None)) | ~pk.at_rest
+        in_clip = self.world.flyer_holder() is None
+        moving = [(in_clip and r) or not a for r, a in zip(pk.reaching, pk.at_rest, strict=True)]
+        return np.array(moving, dtype=bool)
 
     # -- the write ---------------------------------------------------------------------------
     @staticmethod
     def _shoulder(
-        yaw: float, half: float, height: float, xy: np.ndarray, flyer_xy: np.ndarray | None
+        yaw: float,
+        half: float,
+        height: float,
+        xy: Sequence[float],
+        flyer_xy: Sequence[float] | None,
     ) -> np.ndarray:
-        h = np.array([math.cos(yaw), math.sin(yaw)])
-        n = np.array([-h[1], h[0]])
+        """The shoulder (3,) of a body at `xy` facing `yaw`: the left one, or the one on the side
+        of the floor point `flyer_xy` (its first two entries). Plain floats in numpy's
+        elementwise order (xy + side * n * half); the side test keeps numpy's dot (a BLAS sum
+        may round otherwise than a + b)."""
+        x, y = xy
+        c, s = math.cos(yaw), math.sin(yaw)
         side = 1.0
-        if flyer_xy is not None and float(np.dot(flyer_xy - xy, n)) < 0:
-            side = -1.0
-        s = xy + side * n * half
-        return np.array([s[0], s[1], height])
+        if flyer_xy is not None:
+            away = np.array((flyer_xy[0] - x, flyer_xy[1] - y))
+            if float(np.dot(away, np.array((-s, c)))) < 0:
+                side = -1.0
+        return np.array((x + side * -s * half, y + side * c * half, height))
 
     @staticmethod
-    def _rest_hand(yaw: float, half: float, wrist: float, xy: np.ndarray) -> np.ndarray:
-        h = np.array([math.cos(yaw), math.sin(yaw)])
-        n = np.array([-h[1], h[0]])
-        s = xy + n * half
-        return np.array([s[0], s[1], wrist])
+    def _rest_hand(yaw: float, half: float, wrist: float, xy: Sequence[float]) -> np.ndarray:
+        """The hand (3,) hanging at rest beside the hip of a body at `xy` facing `yaw`: plain
+        floats in numpy's elementwise order (xy + n * half)."""
+        x, y = xy
+        return np.array((x + -math.sin(yaw) * half, y + math.cos(yaw) * half, wrist))
+
+    def prepare(self, times: tuple[float, ...], rows: np.ndarray | None = None) -> None:
+        """Announce the next `sync`s of `rows` (None: everyone), at `times` in this order: their
+        positions at all of them are computed now, in one go (the same floats as one at a
+        time)."""
+        pk = self._pack
+        if pk is None or len(pk.state) == 0 or not times:
+            return
+        sub = self._subset(pk, rows)
+        since = pk.state.since
+        sub.times, sub.next = tuple(times), 0
+        sub.table = sub.positions([since(t) for t in times])
 
     def sync(self, t: float, rows: np.ndarray | None = None) -> None:
         """Move the bodies to time `t`: everyone, or only `rows` of the state (the others stay
         where they were last written)."""
         world = self.world
-        for slot in self._leaving:
-            world.deactivate_pedestrian(slot)
-        self._leaving = []
-        for slot, height in self._entering:
-            world.activate_pedestrian(slot, height)
-        self._entering = []
+        if self._leaving:
+            for slot in self._leaving:
+                world.deactivate_pedestrian(slot)
+            self._leaving = []
+        if self._entering:
+            for slot, height in self._entering:
+                world.activate_pedestrian(slot, height)
+            self._entering = []
         dt = max(t - self._t_hand, 0.0)
         self._t_hand = float(t)
         pk = self._pack
         if pk is None or len(pk.state) == 0:
             return
-        st = pk.state
         sub = self._subset(pk, rows)
-        sel, m, points = sub.sel, len(sub.xy), sub.points
-        h = st.since(t)
-        # Bodies in the first m rows of `points` (on the floor), hands in the last m.
-        xy = points[:m, :2]
-        xy[:] = sub.xy + sub.vel * h
-        np.add(xy, sub.rest, out=points[m:, :2])
-        if sub.hand_moved:
-            points[m:, 2] = sub.wrist
-            sub.hand_moved = False
+        points = sub.positions_at(t)
+        m = len(sub.index)
         in_clip = world.flyer_holder() is None
-        reaching = sub.reach if in_clip else sub.no_reach
-        onset_s = st.reach_onset_s
         # Only a hand that reaches or is still on its way back needs the arm model; every other
         # hand hangs at its rest point beside the hip.
         if sub.active is None or sub.active[0] != in_clip:
-            sub.active = (in_clip, np.flatnonzero(reaching | ~pk.at_rest[sel]).tolist())
+            at_rest, reach = pk.at_rest, pk.reaching
+            index = sub.index
+            moving = [j for j, k in enumerate(index) if (in_clip and reach[k]) or not at_rest[k]]
+            sub.active = (in_clip, moving)
+        flyer = None
         for j in sub.active[1]:
-            k = int(sub.index[j])
-            q = xy[j]
+            k = sub.index[j]
+            xy = points[j, :2].tolist()
             yaw, half, wrist = pk.yaw[k], pk.shoulder_half[k], pk.wrist[k]
-            if reaching[j]:
+            reaching = in_clip and pk.reaching[k]
+            if reaching:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
-                flyer = np.asarray(world.hand_position(), dtype=float)
-                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], q, flyer[:2])
+                if flyer is None:
+                    flyer = world.hand_position()
+                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], xy, flyer)
                 # The hand sets off one movement time before the flyer is within arm's length
                 # (at the current walking speed) and heads for it; step_hand keeps it on the
                 # arm's sphere until the flyer is within reach.
-                onset = pk.arm_length[k] + float(np.hypot(*st.vel[k])) * onset_s
+                onset = pk.onset.get(k)
+                if onset is None:
+                    st = pk.state
+                    onset = pk.arm_length[k] + float(np.hypot(*st.vel[k])) * st.reach_onset_s
+                    pk.onset[k] = onset
                 within = norm(flyer - shoulder) <= onset
-                target = flyer if within else self._rest_hand(yaw, half, wrist, q)
+                target = flyer if within else self._rest_hand(yaw, half, wrist, xy)
             else:
-                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], q, None)
-                target = self._rest_hand(yaw, half, wrist, q)
-            hand = step_hand(pk.hands[k], shoulder, target, st.hand_speed, pk.arm_length[k], dt)
-            rest_now = not reaching[j] and norm(hand - target) < 0.01
+                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], xy, None)
+                target = self._rest_hand(yaw, half, wrist, xy)
+            hand = step_hand(
+                pk.hands[k], shoulder, target, pk.state.hand_speed, pk.arm_length[k], dt
+            )
+            rest_now = not reaching and norm(hand - target) < 0.01
             if pk.at_rest[k] != rest_now:
                 pk.at_rest[k] = rest_now
                 sub.active = None  # this loop's list stays as it was
             points[m + j] = hand
-            sub.hand_moved = True
-        pk.hands[sel] = points[m:]
+        pk.hands[sub.sel] = points[m:]
         # The orientations hold for the whole control step: set once per subset.
         world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
         sub.placed = True
@@ -448,26 +510,27 @@ class PedestrianBodies:
         if cached is not None and cached.pack is pk and cached.rows is rows:
             return cached
         st = pk.state
-        sel: slice | np.ndarray = slice(None) if rows is None else rows
-        body_ids, hand_ids, quat = pk.body_ids[sel], pk.hand_ids[sel], pk.quat[sel]
-        wrist = st.wrist_height[sel]
-        points = np.zeros((2 * len(wrist), 3))
-        points[len(wrist) :, 2] = wrist
-        index = np.arange(len(st))[sel]
+        if rows is None:  # everyone: the pack's own arrays
+            sel: slice | np.ndarray = slice(None)
+            index = list(range(len(st)))
+            xy, vel, rest, wrist = st.xy, st.vel, pk.rest, st.wrist_height
+            body_ids, hand_ids, quat = pk.body_ids, pk.hand_ids, pk.quat
+        else:
+            sel = rows
+            index = [int(k) for k in rows]
+            xy, vel, rest, wrist = st.xy[rows], st.vel[rows], pk.rest[rows], st.wrist_height[rows]
+            body_ids, hand_ids, quat = pk.body_ids[rows], pk.hand_ids[rows], pk.quat[rows]
         sub = _Subset(
             pk,
             rows,
             sel,
-            st.xy[sel],
-            st.vel[sel],
-            pk.rest[sel],
-            wrist,
-            st.reaching[sel],
-            np.zeros(len(wrist), dtype=bool),
             index,
+            xy,
+            vel,
+            rest,
+            wrist,
             np.concatenate([body_ids, hand_ids]),
             np.concatenate([quat, quat]),
-            points,
         )
         self._subset_cache = sub
         return sub
@@ -637,9 +700,14 @@ class Stepper:
         else:
             # Only the rows' hands can come within the handover radius (watched_rows).
             slots = None if rows is None else bodies.slots_of(rows)
+            # Their positions at every step but the last (which moves everyone), in one go.
+            bodies.prepare(times[:-1], rows)
             ids = self.actuators.plan_ids
+            # A row equal to the one before leaves ctrl as it is: write only where they change.
+            writes = {0, *(np.flatnonzero((plan[1:] != plan[:-1]).any(axis=1)) + 1).tolist()}
             for k, ts in enumerate(times):
-                world.write_ctrl(ids, plan[k])
+                if k in writes:
+                    world.write_ctrl(ids, plan[k])
                 world.advance(1)
                 world.check_warnings()
                 bodies.sync(ts, rows if k < n - 1 else None)

@@ -1,0 +1,122 @@
+"""The pedestrian bodies' writes at every physics step give the same floats however they are
+computed: positions announced for a control step's physics steps (`PedestrianBodies.prepare`)
+against the same steps computed one at a time, and the shoulder and resting-hand points in plain
+floats against the numpy expressions they replace. Bit for bit, since a trial is reproducible to
+the last bit and the regression baseline was recorded with the step-by-step version."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from handing_sim.pedestrians.model import CrowdState
+from handing_sim.sim.stepper import PedestrianBodies
+from handing_sim.sim.world import World
+
+_WORLD = World(n_pedestrians=6)
+DT = _WORLD.dt
+
+
+def _state(rng: np.random.Generator, t: float, ids: np.ndarray, reaching: np.ndarray) -> CrowdState:
+    """People around the robot (the flyer site is within their arms' reach), walking slowly."""
+    n = len(ids)
+    return CrowdState(
+        t=t,
+        horizon=0.1,
+        ids=ids.astype(np.int64),
+        xy=rng.uniform(-0.9, 0.9, (n, 2)),
+        vel=rng.uniform(-1.2, 1.2, (n, 2)),
+        yaw=rng.uniform(-math.pi, math.pi, n),
+        heights=rng.uniform(1.5, 1.9, n),
+        shoulder_half=rng.uniform(0.15, 0.22, n),
+        shoulder_height=rng.uniform(1.2, 1.5, n),
+        arm_length=rng.uniform(0.55, 0.75, n),
+        wrist_height=rng.uniform(0.7, 0.9, n),
+        reaching=reaching,
+        hand_speed=float(rng.uniform(0.5, 2.0)),
+        reach_onset_s=float(rng.uniform(0.0, 0.6)),
+    )
+
+
+def _run(states: list[CrowdState], rows: list[np.ndarray | None], prepared: bool) -> list:
+    """Two control steps of 20 physics steps: the bodies and hands after every step, and the
+    hands carried to the next control step."""
+    world = _WORLD
+    world.reset()
+    bodies = PedestrianBodies(world)
+    seen = []
+    for state, watched in zip(states, rows, strict=True):
+        bodies.begin(state, state.t)
+        times = tuple(state.t + (k + 1) * DT for k in range(20))
+        if prepared:
+            bodies.prepare(times[:-1], watched)
+        for k, ts in enumerate(times):
+            bodies.sync(ts, watched if k < 19 else None)
+            seen.append(world.data.mocap_pos.copy())
+            seen.append(world.data.mocap_quat.copy())
+        seen.append([bodies.hand_of(int(pid)) for pid in state.ids])
+    return seen
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 6), watch_all=st.booleans())
+def test_prepared_positions_are_the_step_by_step_ones(seed: int, n: int, watch_all: bool) -> None:
+    """Bodies and hands (some reaching for the flyer, then returning to rest) are written with
+    the same floats whether a control step's positions were announced or not, for a subset of
+    the people or everyone."""
+    rng = np.random.default_rng(seed)
+    ids = np.arange(n) + 7
+    first = _state(rng, 0.0, ids, rng.random(n) < 0.6)
+    second = _state(rng, 0.1, ids, np.zeros(n, dtype=bool))  # every hand goes back to rest
+    rows: list[np.ndarray | None] = []
+    for _ in range(2):
+        picked = np.flatnonzero(rng.random(n) < 0.7)
+        rows.append(None if watch_all else picked if len(picked) else np.arange(n))
+    a = _run([first, second], rows, prepared=True)
+    b = _run([first, second], rows, prepared=False)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        if isinstance(x, list):
+            for hx, hy in zip(x, y, strict=True):
+                assert np.array_equal(hx, hy)
+        else:
+            assert np.array_equal(x, y)
+
+
+finite = st.floats(-50.0, 50.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    yaw=st.floats(-10.0, 10.0),
+    half=st.floats(0.0, 0.5),
+    height=st.floats(0.5, 2.0),
+    x=finite,
+    y=finite,
+    fx=finite,
+    fy=finite,
+    towards=st.booleans(),
+)
+def test_shoulder_and_rest_hand_in_plain_floats_are_the_numpy_ones(
+    yaw: float, half: float, height: float, x: float, y: float, fx: float, fy: float, towards: bool
+) -> None:
+    """The plain-float shoulder and resting hand are the numpy expressions, bit for bit."""
+    xy = np.array([x, y])
+    flyer = np.array([fx, fy]) if towards else None
+    # The numpy versions they replace.
+    h = np.array([math.cos(yaw), math.sin(yaw)])
+    normal = np.array([-h[1], h[0]])
+    side = 1.0
+    if flyer is not None and float(np.dot(flyer - xy, normal)) < 0:
+        side = -1.0
+    s = xy + side * normal * half
+    shoulder = np.array([s[0], s[1], height])
+    r = xy + normal * half
+    rest = np.array([r[0], r[1], 0.8])
+    got_shoulder = PedestrianBodies._shoulder(yaw, half, height, [x, y], flyer)
+    assert np.array_equal(got_shoulder, shoulder)
+    assert np.array_equal(PedestrianBodies._rest_hand(yaw, half, 0.8, [x, y]), rest)
+    assert np.array_equal(PedestrianBodies._rest_hand(yaw, half, 0.8, xy), rest)
