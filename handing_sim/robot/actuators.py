@@ -62,6 +62,7 @@ class Actuators:
         self._head_step = np.asarray(HEAD_SPEC.qdot_max) * arm_speed_scale
         servo_ids = np.concatenate([self._head_ids, self._arm_ids])
         self._servo_speed = np.concatenate([self._head_step, self._arm_step])
+        self._limits: dict[float, list[float]] = {}  # by dt: the servos' most per step (`plan`)
         # The ctrl columns `plan` fills: the two wheels, then the head and arm servos.
         self.plan_ids = np.concatenate([self._wheel_ids, servo_ids])
         self._servo_setpoints: list[float] = []  # head then arm, as in plan's rows; see reset
@@ -76,7 +77,7 @@ class Actuators:
         """Stop the base; arm at DEFAULT_POSE and head straight, targets and setpoints alike."""
         self.base.reset()
         self._hand_height = DEFAULT_HAND_HEIGHT
-        self._handing = handing_pose(self._hand_height)
+        self._set_handing(handing_pose(self._hand_height))
         self.arm_target = DEFAULT_POSE.copy()
         self.head_target = STRAIGHT_AHEAD.copy()
         self._wheel_setpoints = [0.0, 0.0]
@@ -108,7 +109,7 @@ class Actuators:
             raise ValueError("actuator state taken with another arm speed scale")
         self.base = copy.copy(base)
         self._hand_height = float(state["hand_height"])  # type: ignore[arg-type]
-        self._handing = np.array(state["handing"])
+        self._set_handing(np.array(state["handing"]))
         self.arm_target = np.array(state["arm_target"])
         self.head_target = np.array(state["head_target"])
         wheels, servos = state["setpoints"]  # type: ignore[misc]
@@ -123,7 +124,7 @@ class Actuators:
         if arm:
             if cmd.hand_height != self._hand_height:
                 self._hand_height = float(cmd.hand_height)
-                self._handing = handing_pose(self._hand_height)
+                self._set_handing(handing_pose(self._hand_height))
             self.arm_target = arm_pose(cmd.arm_extension, self._hand_height)
         if cmd.gaze_target is None:
             self.head_target = STRAIGHT_AHEAD.copy()
@@ -149,7 +150,9 @@ class Actuators:
         wheels = self.base.advance(n, dt)
         target = [*self.head_target.tolist(), *self.arm_target.tolist()]
         current = list(self._servo_setpoints)
-        limit = (self._servo_speed * dt).tolist()
+        limit = self._limits.get(dt)
+        if limit is None:
+            limit = self._limits[dt] = (self._servo_speed * dt).tolist()
         moving = [i for i, (c, g) in enumerate(zip(current, target, strict=True)) if c != g]
         rows: list[list[float]] = []
         for k, (left, right) in enumerate(wheels):
@@ -171,11 +174,17 @@ class Actuators:
         self._servo_setpoints = current
         return plan
 
+    def _set_handing(self, q: np.ndarray) -> None:
+        """The handing pose the arm heads for, and the span `arm_extension` projects on (read
+        twice per control step, changed only with the hand height)."""
+        self._handing = q
+        self._span = q - DEFAULT_POSE
+        self._span2 = float(self._span @ self._span)
+
     def arm_extension(self) -> float:
         """How far the measured arm joints are from DEFAULT_POSE toward the current handing pose:
         the joint-space projection, in [0, 1]."""
-        span = self._handing - DEFAULT_POSE
-        norm2 = float(span @ span)
+        span, norm2 = self._span, self._span2
         if norm2 < 1e-12:
             return 1.0
         q = self._body.arm_joint_angles()

@@ -212,19 +212,18 @@ class _Subset:
     # at_rest changes
     active: tuple[bool, list[int]] | None = None
 
-    def positions(self, hs: list[float]) -> np.ndarray:
-        """Positions (len(hs), 2m, 3) `hs` s into the state, for `place_pedestrian_points`: the
-        bodies in the first m rows (on the floor, along their velocities), the hands in the last
-        m (hanging at rest beside the hip). The same elementwise operations as one time at a
-        time: body xy + vel * h, hand body + rest offset."""
+    def positions(self, h: float | np.ndarray) -> np.ndarray:
+        """Positions (2m, 3) `h` s into the state, or (T, 2m, 3) for an array `h` (T, 1, 1) of
+        such times, for `place_pedestrian_points`: the bodies in the first m rows (on the floor,
+        along their velocities), the hands in the last m (hanging at rest beside the hip). The
+        same elementwise operations for every time: body xy + vel * h, hand body + rest."""
         m = len(self.index)
-        out = np.empty((len(hs), 2 * m, 3))
-        body = out[:, :m, :2]
-        np.multiply(self.vel, np.array(hs).reshape(-1, 1, 1), out=body)
+        out = np.zeros((len(h), 2 * m, 3) if isinstance(h, np.ndarray) else (2 * m, 3))
+        out[..., m:, 2] = self.wrist
+        body = out[..., :m, :2]
+        np.multiply(self.vel, h, out=body)
         np.add(self.xy, body, out=body)
-        np.add(body, self.rest, out=out[:, m:, :2])
-        out[:, :m, 2] = 0.0
-        out[:, m:, 2] = self.wrist
+        np.add(body, self.rest, out=out[..., m:, :2])
         return out
 
     def positions_at(self, t: float) -> np.ndarray:
@@ -234,7 +233,7 @@ class _Subset:
         if self.table is not None and k < len(self.times) and self.times[k] == t:
             self.next = k + 1
             return self.table[k]
-        return self.positions([self.pack.state.since(t)])[0]
+        return self.positions(self.pack.state.since(t))
 
 
 @dataclass
@@ -436,7 +435,7 @@ class PedestrianBodies:
         sub = self._subset(pk, rows)
         since = pk.state.since
         sub.times, sub.next = tuple(times), 0
-        sub.table = sub.positions([since(t) for t in times])
+        sub.table = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
 
     def sync(self, t: float, rows: np.ndarray | None = None) -> None:
         """Move the bodies to time `t`: everyone, or only `rows` of the state (the others stay

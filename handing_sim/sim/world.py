@@ -130,6 +130,7 @@ class World:
         # physics step: a property lookup through the bindings costs as much as the read.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._mocap_pos, self._site_xpos = self.data.mocap_pos, self.data.site_xpos
+        self._mocap_quat, self._site_xmat = self.data.mocap_quat, self.data.site_xmat
         self._ctrl = self.data.ctrl
         self._warn_seen = b""  # the warning counts last accepted; set by reset
         self._ped_height = np.full(self.n_pedestrians, PED_DEFAULT_HEIGHT)
@@ -144,6 +145,8 @@ class World:
         self._geom_slot_list: list[int] = geom_slot.tolist()
         self._geom_is_robot_list: list[bool] = self._geom_is_robot.tolist()
         self._chassis = m.geom("chassis").id
+        # Read by everyone who looks at the giver, every control step; nothing resizes it.
+        self._robot_radius = float(m.geom_size[self._chassis, 0])
         self._key_home = m.key("home").id
         self._flyer_holder: int | None = None
         self._q_holder, self._q_flyer, self._offset = np.zeros(4), np.zeros(4), np.zeros(3)
@@ -270,15 +273,17 @@ class World:
     # ------------------------------------------------------------------ robot
     def robot_pose(self) -> np.ndarray:
         """(x, y, yaw) of the robot in the hall frame: m, m, rad."""
-        # Plain floats: the same double arithmetic as on numpy scalars, at a fraction of the cost
-        # (this runs several times per control step).
+        return np.array(self._robot_xy_yaw())
+
+    def _robot_xy_yaw(self) -> tuple[float, float, float]:
+        """`robot_pose` as plain floats: the same double arithmetic as on numpy scalars, at a
+        fraction of the cost (this runs several times per control step)."""
         x, y, _, w, qx, qy, qz = self._qpos[self._qpos_root : self._qpos_root + 7].tolist()
-        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        return np.array([x, y, yaw])
+        return x, y, math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
     def _robot_rot(self) -> np.ndarray:
         mat = np.empty(9)
-        mujoco.mju_quat2Mat(mat, self.data.qpos[self._qpos_root + 3 : self._qpos_root + 7])
+        mujoco.mju_quat2Mat(mat, self._qpos[self._qpos_root + 3 : self._qpos_root + 7])
         return mat.reshape(3, 3)
 
     def robot_velocity(self) -> np.ndarray:
@@ -287,10 +292,10 @@ class World:
 
     def robot_twist(self) -> np.ndarray:
         """Measured (forward speed m/s, yaw rate rad/s)."""
-        yaw = self.robot_pose()[2]
+        yaw = self._robot_xy_yaw()[2]
         v = self.robot_velocity() @ np.array([math.cos(yaw), math.sin(yaw)])
         # The free joint's angular velocity is in the body frame; rotate it to the world's z.
-        omega_world = self._robot_rot() @ self.data.qvel[self._qvel_root + 3 : self._qvel_root + 6]
+        omega_world = self._robot_rot() @ self._qvel[self._qvel_root + 3 : self._qvel_root + 6]
         return np.array([v, omega_world[2]])
 
     def robot_up(self) -> np.ndarray:
@@ -300,7 +305,7 @@ class World:
     @property
     def robot_radius(self) -> float:
         """Radius of the base's footprint (the chassis cylinder), m."""
-        return float(self.model.geom_size[self._chassis, 0])
+        return self._robot_radius
 
     def _measure_robot_height(self) -> float:
         """Highest point of the robot's collision geoms in the `home` pose, m above the floor."""
@@ -325,7 +330,7 @@ class World:
     def to_robot_frame(self, point: np.ndarray) -> np.ndarray:
         """A hall-frame point (3,) in the robot's frame (origin on the floor under the robot,
         x forward, z up): yaw only, as the robot's localisation reports it."""
-        x, y, yaw = self.robot_pose()
+        x, y, yaw = self._robot_xy_yaw()
         c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = float(point[0]) - x, float(point[1]) - y
         return np.array([c * dx + s * dy, -s * dx + c * dy, float(point[2])])
@@ -341,7 +346,7 @@ class World:
 
     def gaze_direction(self) -> np.ndarray:
         """Unit vector along which the robot looks (the gaze site's x axis)."""
-        return self.data.site_xmat[self._gaze_site].reshape(3, 3)[:, 0].copy()
+        return self._site_xmat[self._gaze_site, 0::3].copy()  # column 0 of the row-major 3x3
 
     # ------------------------------------------------------------------ arm and flyer
     def hand_position(self) -> np.ndarray:
@@ -350,7 +355,10 @@ class World:
 
     def hand_forward(self) -> float:
         """Horizontal distance of the flyer site ahead of the robot's vertical axis, m."""
-        return float(self.to_robot_frame(self.hand_position())[0])
+        # to_robot_frame's x, alone, in the same plain floats.
+        x, y, yaw = self._robot_xy_yaw()
+        px, py, _ = self._site_xpos[self._clip_site].tolist()
+        return math.cos(yaw) * (px - x) + math.sin(yaw) * (py - y)
 
     def hand_height(self) -> float:
         """Height of the flyer site above the floor, m."""
@@ -371,29 +379,30 @@ class World:
         self._flyer_holder = int(k)
         self.place_flyer()
 
-    def _flyer_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """(centre, quaternion) of the flyer in its holder (runs every step: mju_ calls only)."""
-        d, q_holder, q_flyer, offset = self.data, self._q_holder, self._q_flyer, self._offset
+    def _flyer_centre(self) -> np.ndarray:
+        """Centre of the flyer in its holder, leaving the holder's orientation in `_q_holder`
+        (runs every control step: mju_ calls only)."""
+        q_holder, offset = self._q_holder, self._offset
         if self._flyer_holder is None:
-            pos = d.site_xpos[self._clip_site]
-            mujoco.mju_mat2Quat(q_holder, d.site_xmat[self._clip_site])
+            pos = self._site_xpos[self._clip_site]
+            mujoco.mju_mat2Quat(q_holder, self._site_xmat[self._clip_site])
         else:
             mid = self._hand_mocap[self._flyer_holder]
-            pos = d.mocap_pos[mid]
-            q_holder[:] = d.mocap_quat[mid]
+            pos = self._mocap_pos[mid]
+            q_holder[:] = self._mocap_quat[mid]
         mujoco.mju_rotVecQuat(offset, FLYER_OFFSET, q_holder)
-        mujoco.mju_mulQuat(q_flyer, q_holder, FLYER_QUAT)
-        return pos + offset, q_flyer
+        return pos + offset
 
     def place_flyer(self) -> None:
         """Move the flyer (visual only, it collides with nothing) to its holder now."""
-        pos, quat = self._flyer_pose()
-        self.data.mocap_pos[self._flyer_mocap] = pos
-        self.data.mocap_quat[self._flyer_mocap] = quat
+        pos = self._flyer_centre()
+        mujoco.mju_mulQuat(self._q_flyer, self._q_holder, FLYER_QUAT)
+        self._mocap_pos[self._flyer_mocap] = pos
+        self._mocap_quat[self._flyer_mocap] = self._q_flyer
 
     def flyer_position(self) -> np.ndarray:
         """Centre of the flyer sheet, m."""
-        return self._flyer_pose()[0]
+        return self._flyer_centre()
 
     # ------------------------------------------------------------------ pedestrians
     def _check_slot(self, k: int) -> None:
@@ -436,7 +445,7 @@ class World:
         `quat` (m, 4). Runs at every physics step while someone is near the robot."""
         self._mocap_pos[mocap_ids] = points
         if quat is not None:
-            self.data.mocap_quat[mocap_ids] = quat
+            self._mocap_quat[mocap_ids] = quat
 
     def activate_pedestrian(self, k: int, height_m: float) -> None:
         """Give slot `k` the body of a person `height_m` tall (capsule torso and head)."""
