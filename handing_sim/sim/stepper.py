@@ -248,7 +248,9 @@ class _BodiesState:
 class PedestrianBodies:
     """Writes a `CrowdState` into the world's mocap pedestrians: (de)activates slots as people
     come and go, moves bodies along their velocities, and moves hands (at rest beside the hip,
-    or reaching for the clip's flyer site for those who reach)."""
+    or reaching for the clip's flyer site for those who reach). A caller that knows the times
+    of its next syncs announces them (`prepare`): the bodies' and resting hands' positions at
+    all of them are then computed at once, with the same floats (tests/test_body_writes.py)."""
 
     def __init__(self, world: World) -> None:
         self.world = world
