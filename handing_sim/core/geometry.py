@@ -13,6 +13,9 @@ import numpy as np
 
 from handing_sim.core.config import bounded
 
+# Up to this many points, `Geometry.walkable` tests them one by one in plain floats.
+FEW_POINTS = 16
+
 
 @dataclass(frozen=True)
 class Opening:
@@ -109,6 +112,12 @@ class Geometry:
         """Boolean mask: on the floor (`free`) or on the walkway beyond an end opening (a strip
         as wide as the opening and `approach` m deep), `margin` m inside its edges."""
         p = np.asarray(points, dtype=float)
+        if p.ndim == 2 and p.shape[1] == 2 and len(p) <= FEW_POINTS:
+            return np.array([self._walkable_point(x, y, margin) for x, y in p.tolist()], dtype=bool)
+        return self._walkable_arrays(p, margin)
+
+    def _walkable_arrays(self, p: np.ndarray, margin: float) -> np.ndarray:
+        """`walkable` for any number of points (..., 2) at once."""
         ok = self.free(p, margin)
         walkways = self._walkways
         if walkways is None:  # no walkway (approach 0, or no opening at an end)
@@ -122,6 +131,36 @@ class Geometry:
             (depth >= -margin) & (depth <= self.approach - margin) & (across <= half_width - margin)
         )
         return ok | on.any(axis=-1)
+
+    def _walkable_point(self, x: float, y: float, margin: float) -> bool:
+        """`walkable` for one point in plain floats: the same comparisons of the same float
+        expressions (elementwise - and abs are exact in numpy and in Python alike), so the same
+        answer, at a tenth of the cost of the array test's dozen numpy calls on a few points
+        (the crowd tests everyone at every 10 Hz step)."""
+        if abs(x) <= self.length / 2 - margin and abs(y) <= self.width / 2 - margin:
+            for box in self.obstacles:
+                if (
+                    abs(x - box.center[0]) < box.half_size[0] + margin
+                    and abs(y - box.center[1]) < box.half_size[1] + margin
+                ):
+                    break
+            else:
+                return True
+        for sign, centre, half_width in self._walkway_rows:
+            depth = sign * x - self.length / 2
+            if (
+                depth >= -margin
+                and depth <= self.approach - margin
+                and abs(y - centre) <= half_width - margin
+            ):
+                return True
+        return False
+
+    @cached_property
+    def _walkway_rows(self) -> tuple[tuple[float, float, float], ...]:
+        """`_walkways` row by row, as Python floats."""
+        walkways = self._walkways
+        return () if walkways is None else tuple(zip(*(a.tolist() for a in walkways), strict=True))
 
     @cached_property
     def _walkways(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

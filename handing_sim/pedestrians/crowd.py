@@ -239,12 +239,11 @@ class Crowd:
             placed += 1
         return placed
 
-    def _despawn(self, t: float) -> None:
+    def _despawn(self, t: float, people: list[_Person], xy: np.ndarray) -> None:
+        """Remove those of `people` (at `xy`) who left the walkable area or reached their goal."""
         radius = self.params.locomotion.goal_radius.value
-        if not self._people:
+        if not people:
             return
-        people = list(self._people.values())
-        xy = np.array([p.xy for p in people])
         out = ~self.geometry.walkable(xy, -0.2)
         to_goal = xy - self._roster_arrays(people).goals
         arrived = np.hypot(to_goal[:, 0], to_goal[:, 1]) <= radius
@@ -271,24 +270,27 @@ class Crowd:
     ) -> CrowdState:
         """Advance the crowd to time `t` and choose everyone's velocity for the next step."""
         t_prev = self._t_step
+        people = list(self._people.values())
+        pids = list(self._people)
+        xy, vel = self._positions(people), self._velocities(people)
         if t_prev is not None:
-            h = t - t_prev
-            for p in self._people.values():
-                p.xy = p.xy + p.vel * h
+            # Everyone at once: the same x + v h, coordinate by coordinate, as person by person.
+            xy = xy + vel * (t - t_prev)
+            for p, row in zip(people, xy, strict=True):
+                p.xy = row
         self._t_step = float(t)
         self._state = None
         self._giver = giver
-        self._despawn(t)
+        self._despawn(t, people, xy)
         self._spawn_due(t)
         if not self._people:
             return self.state()
-        people = list(self._people.values())
-        n = len(people)
+        if list(self._people) != pids:  # someone left or arrived: the arrays are rebuilt
+            people = list(self._people.values())
+            xy, vel = self._positions(people), self._velocities(people)
         roster = self._roster_arrays(people)
         pp = self.params
         dt = self.dt if t_prev is None else max(t - t_prev, 1e-9)
-        xy = np.array([p.xy for p in people], dtype=float).reshape(n, 2)
-        vel = np.array([p.vel for p in people], dtype=float).reshape(n, 2)
         yaw = np.array([p.yaw for p in people], dtype=float)
         minds = [p.mind for p in people]
         if giver is not None:
@@ -341,7 +343,20 @@ class Crowd:
             elif giver is not None and i.mode in (Mode.OBSERVE, Mode.STOP_TAKE, Mode.TURN_BACK):
                 d = giver.position - p.xy
                 p.yaw = math.atan2(d[1], d[0])
-        return self.state()
+        # The state shows where everyone is (`xy`, where the step began) and the velocities
+        # just chosen (`new`, of which each p.vel is a row): the arrays themselves, not copies.
+        self._state = self._state_of(people, xy, new)
+        return self._state
+
+    @staticmethod
+    def _positions(people: list[_Person]) -> np.ndarray:
+        """Everyone's position (n, 2)."""
+        return np.array([p.xy for p in people], dtype=float).reshape(len(people), 2)
+
+    @staticmethod
+    def _velocities(people: list[_Person]) -> np.ndarray:
+        """Everyone's velocity (n, 2)."""
+        return np.array([p.vel for p in people], dtype=float).reshape(len(people), 2)
 
     def _hear(
         self, t_prev: float, t: float, xy: np.ndarray, minds: list[Mind], giver: GiverAppearance
@@ -383,7 +398,7 @@ class Crowd:
         walkers = [k for k, p in enumerate(people) if p.mind.may_look and not standing[k]]
         if not walkers:
             return
-        facing = np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+        facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
         seen = seen_standing(xy, speed, heading, self.params.perception.fov_half_angle.value, sp)
         for k in walkers:
@@ -408,12 +423,16 @@ class Crowd:
         from the others' positions and velocities, before ORCA."""
         speed = np.hypot(pref[:, 0], pref[:, 1])
         going = speed > 1e-9
-        # Along the preferred velocity, or where the body walks (or faces) when it prefers none.
-        heading = np.where(
-            going[:, None],
-            pref / np.where(going, speed, 1.0)[:, None],
-            headings_of(vel, yaw, np.hypot(vel[:, 0], vel[:, 1])),
-        )
+        # Along the preferred velocity, or where the body walks (or faces) when it prefers none
+        # (when all prefer one, the same quotients without the bodies' headings).
+        if going.all():
+            heading = pref / speed[:, None]
+        else:
+            heading = np.where(
+                going[:, None],
+                pref / np.where(going, speed, 1.0)[:, None],
+                headings_of(vel, yaw, np.hypot(vel[:, 0], vel[:, 1])),
+            )
         return give_way(
             xy,
             vel,
@@ -470,14 +489,14 @@ class Crowd:
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read)."""
-        for p, intent, v in zip(people, intents, vel, strict=True):
+        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
-            if mode is Mode.WALK and p.partner is not None and p.partner in self._people:
-                copied = self._people[p.partner].mind.intent
-                mode, side = copied.mode, copied.side
-                following = mode is not Mode.WALK
             if mode is Mode.WALK:
-                continue
+                leader = self._leader(p)
+                if leader is None:  # walking on, nobody to copy
+                    continue
+                mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
+            v = vel[k]
             p.mind.record.behaviour_trace.append(
                 BehaviourStep(
                     float(t),
@@ -507,7 +526,9 @@ class Crowd:
         dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-9)
         pref = to_goal / dist[:, None] * roster.free_speed[:, None]
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
-            if intent.mode is not Mode.WALK or p.partner is not None:
+            # A walker who follows no partner walks straight to the goal: its row already is
+            # `_preferred`'s u * v0 (the same floats).
+            if intent.mode is not Mode.WALK or self._leader(p) is not None:
                 pref[k] = self._preferred(p, intent, giver)
         return pref
 
@@ -563,13 +584,18 @@ class Crowd:
         speed = min(v0, math.sqrt(2 * self.params.effort.deceleration.value * dist), dist / self.dt)
         return d / dist * speed
 
+    def _leader(self, p: _Person) -> _Person | None:
+        """The partner `p` copies now (`_follow`): in the hall and not walking on."""
+        if p.partner is None:
+            return None
+        q = self._people.get(p.partner)
+        return None if q is None or q.mind.intent.mode is Mode.WALK else q
+
     def _follow(self, p: _Person) -> np.ndarray | None:
         """A partner keeps abreast of the other when the other stops, detours or turns back,
         copying its motion with a lag."""
-        if p.partner is None or p.partner not in self._people:
-            return None
-        q = self._people[p.partner]
-        if q.mind.intent.mode is Mode.WALK:
+        q = self._leader(p)
+        if q is None:
             return None
         lag = round(self.params.pair.lag.value / self.dt)
         hist = q.vel_history
@@ -589,28 +615,32 @@ class Crowd:
         """Everyone in the hall at the last `step` (or as placed since), built once per change."""
         if self._state is None:
             people = list(self._people.values())
-            n = len(people)
-            roster = self._roster_arrays(people)
-            stepped = self._t_step is not None
-            self._state = CrowdState(
-                t=self._t_step if stepped else 0.0,  # type: ignore[arg-type]
-                horizon=self.dt if stepped else 0.0,
-                ids=roster.ids,
-                xy=np.array([p.xy for p in people], dtype=float).reshape(n, 2),
-                vel=np.array([p.vel for p in people], dtype=float).reshape(n, 2),
-                yaw=np.array([p.yaw for p in people], dtype=float),
-                heights=roster.heights,
-                shoulder_half=roster.shoulder_half,
-                shoulder_height=roster.shoulder_height,
-                arm_length=roster.arm_length,
-                wrist_height=roster.wrist_height,
-                reaching=np.array(
-                    [p.mind.intent.reach and not p.mind.holding for p in people], dtype=bool
-                ),
-                hand_speed=self.params.hand.speed.value,
-                reach_onset_s=self.params.hand.reach_onset.value,
-            )
+            self._state = self._state_of(people, self._positions(people), self._velocities(people))
         return self._state
+
+    def _state_of(self, people: list[_Person], xy: np.ndarray, vel: np.ndarray) -> CrowdState:
+        """The state of `people` at `xy` (n, 2) moving at `vel` (n, 2): the state takes those
+        arrays over (read-only from then on)."""
+        roster = self._roster_arrays(people)
+        stepped = self._t_step is not None
+        return CrowdState(
+            t=self._t_step if stepped else 0.0,  # type: ignore[arg-type]
+            horizon=self.dt if stepped else 0.0,
+            ids=roster.ids,
+            xy=xy,
+            vel=vel,
+            yaw=np.array([p.yaw for p in people], dtype=float),
+            heights=roster.heights,
+            shoulder_half=roster.shoulder_half,
+            shoulder_height=roster.shoulder_height,
+            arm_length=roster.arm_length,
+            wrist_height=roster.wrist_height,
+            reaching=np.array(
+                [p.mind.intent.reach and not p.mind.holding for p in people], dtype=bool
+            ),
+            hand_speed=self.params.hand.speed.value,
+            reach_onset_s=self.params.hand.reach_onset.value,
+        )
 
     def ground_truth(
         self, t: float | None = None

@@ -53,19 +53,20 @@ class CrowdState:
     reach_onset_s: float  # s
 
     def __post_init__(self) -> None:
-        for name in (
-            "ids",
-            "xy",
-            "vel",
-            "yaw",
-            "heights",
-            "shoulder_half",
-            "shoulder_height",
-            "arm_length",
-            "wrist_height",
-            "reaching",
+        # The arrays themselves rather than their names: built at every 10 Hz step.
+        for array in (
+            self.ids,
+            self.xy,
+            self.vel,
+            self.yaw,
+            self.heights,
+            self.shoulder_half,
+            self.shoulder_height,
+            self.arm_length,
+            self.wrist_height,
+            self.reaching,
         ):
-            getattr(self, name).flags.writeable = False
+            array.flags.writeable = False
 
     def __len__(self) -> int:
         return len(self.ids)

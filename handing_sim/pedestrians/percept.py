@@ -217,7 +217,9 @@ def headings_of(
     """`heading_of` for every row: (n, 2) unit walking directions from the velocities (n, 2)
     of length `speed` (n,) where at least `min_speed`, else from the facing `yaw` (n,)."""
     moving = speed >= min_speed
-    facing = np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+    if moving.all():  # nobody's facing is read (the same quotients as below)
+        return velocity / speed[:, None]
+    facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
     return np.where(moving[:, None], velocity / np.where(moving, speed, 1.0)[:, None], facing)
 
 

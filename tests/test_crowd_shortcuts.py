@@ -1,0 +1,104 @@
+"""The crowd step's shortcuts give the same answers as the computations they skip: the plain-float
+walkway test against the array one (also on the edges, where a rounding would show), the
+preferred velocities of those who follow nobody against `_preferred`, and the state a step hands
+over against the one rebuilt from the people. Same floats, not merely close ones: a trial is
+bitwise reproducible."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from handing_sim.core.geometry import FEW_POINTS, Geometry
+from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.pedestrians.flows import FlowConfig
+from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.pedestrians.percept import GiverAppearance
+from handing_sim.sim import scenario
+
+HALLS = ["field_experiment", "narrow_gate", "giver_study"]
+
+
+def _edges(geometry: Geometry, margin: float) -> list[float]:
+    """Coordinates on and next to every edge the walkway test compares with."""
+    hl, hw = geometry.length / 2, geometry.width / 2
+    values = [hl - margin, hw - margin, -margin, geometry.approach - margin]
+    values += [hl + geometry.approach - margin, hl - margin + 1e-12]
+    for op in geometry.openings:
+        values += [op.center + op.width / 2 - margin, op.center - op.width / 2 + margin]
+    for box in geometry.obstacles:
+        for c, h in zip(box.center, box.half_size, strict=True):
+            values += [c + h + margin, c - h - margin]
+    out = []
+    for v in values:
+        out += [v, -v, np.nextafter(v, np.inf), np.nextafter(v, -np.inf)]
+    return out
+
+
+@pytest.mark.parametrize("name", HALLS)
+@settings(max_examples=80, deadline=None)
+@given(data=st.data(), margin=st.sampled_from([-0.2, 0.0, 0.3, 0.15]))
+def test_walkable_point_by_point_is_the_array_test(
+    name: str, data: st.DataObject, margin: float
+) -> None:
+    geometry = scenario.load(f"scenarios/{name}.toml").scenario.hall
+    coord = st.one_of(st.floats(-14.0, 14.0), st.sampled_from(_edges(geometry, margin)))
+    points = data.draw(
+        arrays(np.float64, (data.draw(st.integers(0, FEW_POINTS)), 2), elements=coord)
+    )
+    got = geometry.walkable(points, margin)
+    assert got.dtype == bool and got.shape == (len(points),)
+    assert np.array_equal(got, geometry._walkable_arrays(points, margin))
+
+
+def _giver(t: float, xy: np.ndarray, v: np.ndarray) -> GiverAppearance:
+    hand = np.array([xy[0] + 0.4, xy[1] - 0.2, 1.05])
+    return GiverAppearance(
+        t, xy.copy(), v.copy(), 0.0, 0.3, np.array([xy[0], xy[1], 1.1]),
+        np.array([1.0, 0.0, 0.0]), hand, hand, True, 0.4, (t - 0.5,), True,
+    )  # fmt: skip
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**16), rate=st.sampled_from([20.0, 40.0, 60.0]))
+def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_preferred(
+    seed: int, rate: float
+) -> None:
+    """Over 20 s of a crowd walking past a robot (pairs among them): each step's state equals
+    the state built afresh from the people, and every row of the preferred velocities equals
+    `_preferred` for that person (those walking on alone were left out of the loop)."""
+    crowd = Crowd(
+        Geometry(approach=5.0),
+        FlowConfig(rate_midday=rate, pair_share=0.6),
+        PedestrianParams(),
+        np.random.default_rng(seed),
+        30,
+        "midday",
+    )
+    crowd.populate(0.0, 6)
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+    preferred_all = crowd._preferred_all
+
+    def checked(people, intents, giver, xy, roster):  # type: ignore[no-untyped-def]
+        pref = preferred_all(people, intents, giver, xy, roster)
+        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
+            seen.append((pref[k], crowd._preferred(p, intent, giver)))
+        return pref
+
+    crowd._preferred_all = checked  # type: ignore[method-assign]
+    robot, v = np.array([-1.0, -0.5]), np.array([0.4, 0.1])
+    for k in range(200):
+        t = k * 0.1
+        state = crowd.step(t, _giver(t, robot, v), robot, v)
+        crowd._state = None
+        fresh = crowd.state()
+        for name in ("ids", "xy", "vel", "yaw", "heights", "reaching", "arm_length"):
+            assert np.array_equal(getattr(state, name), getattr(fresh, name)), name
+            assert not getattr(state, name).flags.writeable
+        robot = robot + v * 0.1
+    assert seen
+    for got, want in seen:
+        assert np.array_equal(got, want)
