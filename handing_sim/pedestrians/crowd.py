@@ -469,20 +469,29 @@ class Crowd:
         # Plain floats, person by person: the same operations as on their 2-vectors.
         speeds = np.hypot(pref[:, 0], pref[:, 1]).tolist()
         rx, ry = robot.tolist()
-        rows = zip(people, near.tolist(), speeds, pref.tolist(), xy.tolist(), strict=True)
-        for k, (p, close, speed, (px, py), (x, y)) in enumerate(rows):
+        rows = zip(
+            people,
+            near.tolist(),
+            speeds,
+            pref.tolist(),
+            xy.tolist(),
+            new.tolist(),
+            alone.tolist(),
+            strict=True,
+        )
+        t = float(t)
+        for p, close, speed, (px, py), (x, y), (ax, ay), (bx, by) in rows:
             if not close or speed < 0.3:
                 p.deflection = 0.0
                 continue
             nx, ny = -py / speed, px / speed
             # Signed away from the robot: a push toward it is no avoidance of it.
             away = -1.0 if (rx - x) * nx + (ry - y) * ny > 0 else 1.0
-            (ax, ay), (bx, by) = new[k].tolist(), alone[k].tolist()
             p.deflection += away * ((ax - bx) * nx + (ay - by) * ny) * dt
             rec = p.mind.record
             shown = max(0.0, p.deflection)
             rec.giver_deflection_m = max(rec.giver_deflection_m, shown)
-            rec.deflection_trace.append((float(t), shown))
+            rec.deflection_trace.append((t, shown))
 
     def _log_behaviour(
         self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray

@@ -257,6 +257,10 @@ def perceive_all(
     gx, gy, gz = giver.gaze_direction.tolist()
     fx, fy, fz = giver.flyer_position.tolist()
     gaze_norm = giver.gaze_norm
+    # What every onlooker reads of the giver the same way.
+    giver_speed, arm_forward = giver.speed, float(giver.hand_forward_m)
+    offered, giver_radius = bool(giver.flyer_in_hand), float(giver.radius)
+    is_robot = bool(giver.is_robot)
     rows = []
     rel: list[tuple[float, float]] = []
     for k, ((x, y), (rx, ry), (vx, vy)) in enumerate(
@@ -295,28 +299,35 @@ def perceive_all(
         dy = fy - (y + side * ny * body.shoulder_half)
         dz = fz - body.shoulder_height
         heard = last_please[k]
+        # Percept's fields in their order, around closest_approach_m (filled in below).
         rows.append(
             (
                 k,
-                {
-                    "distance_m": distance,
-                    "bearing_rad": bearing,
-                    "my_speed_mps": my_speed,
-                    "closing_speed_mps": -r_w / distance if distance > 1e-9 else 0.0,
-                    "giver_approach_mps": (
-                        -(rx * gvx + ry * gvy) / distance if distance > 1e-9 else 0.0
-                    ),
-                    "time_to_reach_s": distance / max(walk_speed[k], 1e-3),
-                    "gaze_angle_rad": gaze_angle,
-                    "closest_approach_s": t_star,
-                    "giver_ahead_m": r_u,
-                    "giver_lateral_m": relx * nx + rely * ny,
-                    "flyer_ahead_m": f_nowx * ux + f_nowy * uy,
-                    "flyer_lateral_m": f_relx * nx + f_rely * ny,
-                    "flyer_height_rel_m": fz - body.comfortable_height,
-                    "flyer_distance_m": math.sqrt((dx * dx + dy * dy) + dz * dz),
-                    "since_please_s": math.inf if heard is None else t - heard,
-                },
+                (
+                    distance,
+                    bearing,
+                    my_speed,
+                    giver_speed,
+                    -r_w / distance if distance > 1e-9 else 0.0,  # closing_speed_mps
+                    -(rx * gvx + ry * gvy) / distance if distance > 1e-9 else 0.0,  # approach
+                    distance / max(walk_speed[k], 1e-3),  # time_to_reach_s
+                    gaze_angle,
+                ),
+                (
+                    t_star,
+                    r_u,  # giver_ahead_m
+                    relx * nx + rely * ny,  # giver_lateral_m
+                    f_nowx * ux + f_nowy * uy,  # flyer_ahead_m
+                    f_relx * nx + f_rely * ny,  # flyer_lateral_m
+                    fz,
+                    fz - body.comfortable_height,
+                    math.sqrt((dx * dx + dy * dy) + dz * dz),  # flyer_distance_m
+                    arm_forward,
+                    offered,
+                    math.inf if heard is None else t - heard,  # since_please_s
+                    giver_radius,
+                    is_robot,
+                ),
             )
         )
         rel.append((relx, rely))
@@ -324,14 +335,6 @@ def perceive_all(
     if not rows:
         return out
     closest = np.hypot(*np.array(rel).T).tolist()
-    shared = {
-        "giver_speed_mps": giver.speed,
-        "flyer_height_m": fz,
-        "arm_forward_m": float(giver.hand_forward_m),
-        "flyer_offered": bool(giver.flyer_in_hand),
-        "giver_radius_m": float(giver.radius),
-        "giver_is_robot": bool(giver.is_robot),
-    }
-    for (k, fields), c in zip(rows, closest, strict=True):
-        out[k] = Percept(t=t, closest_approach_m=c, **fields, **shared)
+    for (k, before, after), c in zip(rows, closest, strict=True):
+        out[k] = Percept(t, *before, c, *after)
     return out
