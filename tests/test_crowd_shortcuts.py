@@ -102,3 +102,46 @@ def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_pref
     assert seen
     for got, want in seen:
         assert np.array_equal(got, want)
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 32))
+def test_numpy_sums_the_middle_axis_in_index_order(seed: int, n: int) -> None:
+    """What lets `give_way` walk the pairs in plain floats at any size: summing axis 1 of a
+    C-ordered (n, n, 2) array adds the rows one after another, not pairwise."""
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((n, n, 2)) * 10.0 ** rng.integers(-8, 8, (n, n, 2))
+    a = np.where(rng.random((n, n, 1)) < 0.6, a, 0.0)
+    expected = a[:, 0, :].copy()
+    for j in range(1, n):
+        expected = expected + a[:, j, :]
+    assert np.array_equal(np.sum(a, axis=1), expected)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    n=st.integers(8, 32),
+    spread=st.sampled_from([0.5, 2.0, 6.0]),
+)
+def test_give_way_pairs_are_the_arrays_for_larger_crowds(seed: int, n: int, spread: float) -> None:
+    """tests/test_vectorised.py's check below 8 walkers, for 8 to 32 (`SMALL` may be any)."""
+    import math
+
+    from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_pairs
+
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-spread, spread, (n, 2))
+    vel = rng.normal(0.0, 1.0, (n, 2)) * rng.choice([0.0, 1.0], (n, 1), p=[0.15, 0.85])
+    pref = vel + rng.normal(0.0, 0.3, (n, 2))
+    speed = np.hypot(pref[:, 0], pref[:, 1])
+    heading = pref / np.maximum(speed, 1e-9)[:, None]
+    excluded = np.zeros((n, n), dtype=bool)
+    if rng.random() < 0.5:
+        excluded[0, 1] = excluded[1, 0] = True
+    params = PedestrianParams().anticipation
+    args = (xy, vel, pref, heading, excluded, math.radians(100.0), params)
+    got, expected = _give_way_pairs(*args), _give_way_arrays(*args)
+    assert (got is None) == (expected is None)
+    if got is not None:
+        assert np.array_equal(got, expected)

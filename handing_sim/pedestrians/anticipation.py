@@ -89,9 +89,11 @@ def give_way(
 
 
 # Below this many walkers, `give_way` walks the pairs in plain floats: numpy's per-call
-# overhead on (n, n) arrays of a few people costs more than the arithmetic. At 8 or more, the
-# sum over the others could be numpy's pairwise one, which plain floats do not reproduce.
-SMALL = 8
+# overhead on (n, n) arrays of a dozen people costs more than the arithmetic (beyond, the
+# n^2 Python pairs cost more). Both give the same floats at any n: numpy sums axis 1 of the
+# C-ordered (n, n, 2) terms one row after another in index order, never pairwise, as the
+# plain floats do (tests/test_crowd_shortcuts.py checks both up to 32 walkers).
+SMALL = 12
 
 
 def _give_way_arrays(
