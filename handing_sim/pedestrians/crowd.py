@@ -388,6 +388,8 @@ class Crowd:
         `yaw`: everyone's at the step's start)."""
         sp = self.params.social
         for k, p in enumerate(people):
+            if p.mind.look_point is None:  # no look to end (`look_over` would do nothing)
+                continue
             p.mind.look_over(t)
             if p.mind.intent is not intents[k] and p.mind.intent.mode is Mode.WALK:
                 intents[k] = p.mind.intent
