@@ -145,3 +145,49 @@ def test_give_way_pairs_are_the_arrays_for_larger_crowds(seed: int, n: int, spre
     assert (got is None) == (expected is None)
     if got is not None:
         assert np.array_equal(got, expected)
+
+
+def _detour_on_vectors(p, side: float, giver: GiverAppearance, params: PedestrianParams):  # type: ignore[no-untyped-def]
+    """The detour's preferred velocity as written on the 2-vectors (what `_detour` replaces)."""
+    to_goal = p.goal - p.xy
+    u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    n = np.array([-u[1], u[0]])
+    clearance = (
+        giver.radius
+        + params.obstruction.personal_space.value
+        + params.obstruction.detour_margin.value
+    )
+    w = giver.position - side * n * clearance
+    if float(np.dot(w - p.xy, u)) < 0.3:
+        w = w + u * 1.0
+    d = w - p.xy
+    return d / max(float(np.hypot(*d)), 1e-9) * p.traits.free_speed
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    xy=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    goal=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    giver_xy=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    ahead=st.floats(-1.0, 1.0),
+    side=st.sampled_from([1.0, -1.0]),
+    speed=st.floats(0.5, 2.0),
+)
+def test_detour_in_plain_floats_is_the_vector_expression(
+    xy: tuple, goal: tuple, giver_xy: tuple, ahead: float, side: float, speed: float
+) -> None:
+    """The giver anywhere, also shifted along the person's way (`ahead`), so that the waypoint
+    falls on both sides of the 0.3 m switch."""
+    from handing_sim.pedestrians.flows import Traits
+
+    crowd = Crowd(
+        Geometry(), FlowConfig(), PedestrianParams(), np.random.default_rng(0), 4, "midday"
+    )
+    traits = Traits(height=1.7, free_speed=speed, willingness=0.0, hurry=0.0, curiosity=0.0)
+    pid = crowd.add_person(0.0, np.array(xy), np.array(goal), traits)
+    p = crowd._people[pid]
+    to_goal = p.goal - p.xy
+    u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    g = _giver(0.0, np.array(giver_xy) + u * ahead, np.zeros(2))
+    got = crowd._detour(p, side, g)
+    assert np.array_equal(got, _detour_on_vectors(p, side, g, crowd.params))

@@ -544,10 +544,12 @@ class Crowd:
         return pref
 
     def _preferred(self, p: _Person, intent: Intent, giver: GiverAppearance | None) -> np.ndarray:
+        mode = intent.mode
+        if mode is Mode.DETOUR and giver is not None:
+            return self._detour(p, intent.side, giver)
         v0 = p.traits.free_speed
         to_goal = p.goal - p.xy
         u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
-        mode = intent.mode
         if mode is Mode.WALK:
             follow = self._follow(p)
             return follow if follow is not None else u * v0
@@ -555,20 +557,8 @@ class Crowd:
             return np.zeros(2)
         if giver is None:
             return u * v0
-        n = np.array([-u[1], u[0]])
         if mode is Mode.OBSERVE:
             return np.zeros(2)
-        if mode is Mode.DETOUR:
-            clearance = (
-                giver.radius
-                + self.params.obstruction.personal_space.value
-                + self.params.obstruction.detour_margin.value
-            )
-            w = giver.position - intent.side * n * clearance
-            if float(np.dot(w - p.xy, u)) < 0.3:
-                w = w + u * 1.0
-            d = w - p.xy
-            return d / max(float(np.hypot(*d)), 1e-9) * v0
         flyer = giver.flyer_position[:2]
         if mode is Mode.REACH_WALK:
             h = heading_of(p.vel, p.yaw)
@@ -594,6 +584,30 @@ class Crowd:
         # Slow to a stop: the speed that stops within the remaining distance at ~1 m/s^2.
         speed = min(v0, math.sqrt(2 * self.params.effort.deceleration.value * dist), dist / self.dt)
         return d / dist * speed
+
+    def _detour(self, p: _Person, side: float, giver: GiverAppearance) -> np.ndarray:
+        """DETOUR's preferred velocity: at the free speed toward a point beside the giver, off
+        the line to the goal on the side away from it (`side` +1: the giver on my left), and
+        1 m further along once that point is less than 0.3 m ahead. Plain floats, coordinate by
+        coordinate, in the same operations as on the 2-vectors (the lengths by np.hypot and the
+        one dot product by np.dot, as there), since a detour is walked over many steps."""
+        (x, y), (gx, gy) = p.xy.tolist(), p.goal.tolist()
+        tx, ty = gx - x, gy - y
+        length = max(float(np.hypot(tx, ty)), 1e-9)
+        ux, uy = tx / length, ty / length
+        nx, ny = -uy, ux  # to the left of the way to the goal
+        obstruction = self.params.obstruction
+        clearance = (
+            giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
+        )
+        cx, cy = giver.position.tolist()
+        wx, wy = cx - side * nx * clearance, cy - side * ny * clearance
+        if float(np.dot(np.array([wx - x, wy - y]), np.array([ux, uy]))) < 0.3:
+            wx, wy = wx + ux * 1.0, wy + uy * 1.0
+        dx, dy = wx - x, wy - y
+        d = max(float(np.hypot(dx, dy)), 1e-9)
+        v0 = p.traits.free_speed
+        return np.array([dx / d * v0, dy / d * v0])
 
     def _leader(self, p: _Person) -> _Person | None:
         """The partner `p` copies now (`_follow`): in the hall and not walking on."""
