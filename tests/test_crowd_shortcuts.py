@@ -1,0 +1,193 @@
+"""The crowd step's shortcuts give the same answers as the computations they skip: the plain-float
+walkway test against the array one (also on the edges, where a rounding would show), the
+preferred velocities of those who follow nobody against `_preferred`, and the state a step hands
+over against the one rebuilt from the people. Same floats, not merely close ones: a trial is
+bitwise reproducible."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from handing_sim.core.geometry import FEW_POINTS, Geometry
+from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.pedestrians.flows import FlowConfig
+from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.pedestrians.percept import GiverAppearance
+from handing_sim.sim import scenario
+
+HALLS = ["field_experiment", "narrow_gate", "giver_study"]
+
+
+def _edges(geometry: Geometry, margin: float) -> list[float]:
+    """Coordinates on and next to every edge the walkway test compares with."""
+    hl, hw = geometry.length / 2, geometry.width / 2
+    values = [hl - margin, hw - margin, -margin, geometry.approach - margin]
+    values += [hl + geometry.approach - margin, hl - margin + 1e-12]
+    for op in geometry.openings:
+        values += [op.center + op.width / 2 - margin, op.center - op.width / 2 + margin]
+    for box in geometry.obstacles:
+        for c, h in zip(box.center, box.half_size, strict=True):
+            values += [c + h + margin, c - h - margin]
+    out = []
+    for v in values:
+        out += [v, -v, np.nextafter(v, np.inf), np.nextafter(v, -np.inf)]
+    return out
+
+
+@pytest.mark.parametrize("name", HALLS)
+@settings(max_examples=80, deadline=None)
+@given(data=st.data(), margin=st.sampled_from([-0.2, 0.0, 0.3, 0.15]))
+def test_walkable_point_by_point_is_the_array_test(
+    name: str, data: st.DataObject, margin: float
+) -> None:
+    geometry = scenario.load(f"scenarios/{name}.toml").scenario.hall
+    coord = st.one_of(st.floats(-14.0, 14.0), st.sampled_from(_edges(geometry, margin)))
+    points = data.draw(
+        arrays(np.float64, (data.draw(st.integers(0, FEW_POINTS)), 2), elements=coord)
+    )
+    got = geometry.walkable(points, margin)
+    assert got.dtype == bool and got.shape == (len(points),)
+    assert np.array_equal(got, geometry._walkable_arrays(points, margin))
+
+
+def _giver(t: float, xy: np.ndarray, v: np.ndarray) -> GiverAppearance:
+    hand = np.array([xy[0] + 0.4, xy[1] - 0.2, 1.05])
+    return GiverAppearance(
+        t, xy.copy(), v.copy(), 0.0, 0.3, np.array([xy[0], xy[1], 1.1]),
+        np.array([1.0, 0.0, 0.0]), hand, hand, True, 0.4, (t - 0.5,), True,
+    )  # fmt: skip
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**16), rate=st.sampled_from([20.0, 40.0, 60.0]))
+def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_preferred(
+    seed: int, rate: float
+) -> None:
+    """Over 20 s of a crowd walking past a robot (pairs among them): each step's state equals
+    the state built afresh from the people, and every row of the preferred velocities equals
+    `_preferred` for that person (those walking on alone were left out of the loop)."""
+    crowd = Crowd(
+        Geometry(approach=5.0),
+        FlowConfig(rate_midday=rate, pair_share=0.6),
+        PedestrianParams(),
+        np.random.default_rng(seed),
+        30,
+        "midday",
+    )
+    crowd.populate(0.0, 6)
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+    preferred_all = crowd._preferred_all
+
+    def checked(people, intents, giver, xy, roster):  # type: ignore[no-untyped-def]
+        pref = preferred_all(people, intents, giver, xy, roster)
+        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
+            seen.append((pref[k], crowd._preferred(p, intent, giver)))
+        return pref
+
+    crowd._preferred_all = checked  # type: ignore[method-assign]
+    robot, v = np.array([-1.0, -0.5]), np.array([0.4, 0.1])
+    for k in range(200):
+        t = k * 0.1
+        state = crowd.step(t, _giver(t, robot, v), robot, v)
+        crowd._state = None
+        fresh = crowd.state()
+        for name in ("ids", "xy", "vel", "yaw", "heights", "reaching", "arm_length"):
+            assert np.array_equal(getattr(state, name), getattr(fresh, name)), name
+            assert not getattr(state, name).flags.writeable
+        robot = robot + v * 0.1
+    assert seen
+    for got, want in seen:
+        assert np.array_equal(got, want)
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 32))
+def test_numpy_sums_the_middle_axis_in_index_order(seed: int, n: int) -> None:
+    """What lets `give_way` walk the pairs in plain floats at any size: summing axis 1 of a
+    C-ordered (n, n, 2) array adds the rows one after another, not pairwise."""
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((n, n, 2)) * 10.0 ** rng.integers(-8, 8, (n, n, 2))
+    a = np.where(rng.random((n, n, 1)) < 0.6, a, 0.0)
+    expected = a[:, 0, :].copy()
+    for j in range(1, n):
+        expected = expected + a[:, j, :]
+    assert np.array_equal(np.sum(a, axis=1), expected)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    n=st.integers(8, 32),
+    spread=st.sampled_from([0.5, 2.0, 6.0]),
+)
+def test_give_way_pairs_are_the_arrays_for_larger_crowds(seed: int, n: int, spread: float) -> None:
+    """tests/test_vectorised.py's check below 8 walkers, for 8 to 32 (`SMALL` may be any)."""
+    import math
+
+    from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_pairs
+
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-spread, spread, (n, 2))
+    vel = rng.normal(0.0, 1.0, (n, 2)) * rng.choice([0.0, 1.0], (n, 1), p=[0.15, 0.85])
+    pref = vel + rng.normal(0.0, 0.3, (n, 2))
+    speed = np.hypot(pref[:, 0], pref[:, 1])
+    heading = pref / np.maximum(speed, 1e-9)[:, None]
+    excluded = np.zeros((n, n), dtype=bool)
+    if rng.random() < 0.5:
+        excluded[0, 1] = excluded[1, 0] = True
+    params = PedestrianParams().anticipation
+    args = (xy, vel, pref, heading, excluded, math.radians(100.0), params)
+    got, expected = _give_way_pairs(*args), _give_way_arrays(*args)
+    assert (got is None) == (expected is None)
+    if got is not None:
+        assert np.array_equal(got, expected)
+
+
+def _detour_on_vectors(p, side: float, giver: GiverAppearance, params: PedestrianParams):  # type: ignore[no-untyped-def]
+    """The detour's preferred velocity as written on the 2-vectors (what `_detour` replaces)."""
+    to_goal = p.goal - p.xy
+    u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    n = np.array([-u[1], u[0]])
+    clearance = (
+        giver.radius
+        + params.obstruction.personal_space.value
+        + params.obstruction.detour_margin.value
+    )
+    w = giver.position - side * n * clearance
+    if float(np.dot(w - p.xy, u)) < 0.3:
+        w = w + u * 1.0
+    d = w - p.xy
+    return d / max(float(np.hypot(*d)), 1e-9) * p.traits.free_speed
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    xy=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    goal=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    giver_xy=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    ahead=st.floats(-1.0, 1.0),
+    side=st.sampled_from([1.0, -1.0]),
+    speed=st.floats(0.5, 2.0),
+)
+def test_detour_in_plain_floats_is_the_vector_expression(
+    xy: tuple, goal: tuple, giver_xy: tuple, ahead: float, side: float, speed: float
+) -> None:
+    """The giver anywhere, also shifted along the person's way (`ahead`), so that the waypoint
+    falls on both sides of the 0.3 m switch."""
+    from handing_sim.pedestrians.flows import Traits
+
+    crowd = Crowd(
+        Geometry(), FlowConfig(), PedestrianParams(), np.random.default_rng(0), 4, "midday"
+    )
+    traits = Traits(height=1.7, free_speed=speed, willingness=0.0, hurry=0.0, curiosity=0.0)
+    pid = crowd.add_person(0.0, np.array(xy), np.array(goal), traits)
+    p = crowd._people[pid]
+    to_goal = p.goal - p.xy
+    u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    g = _giver(0.0, np.array(giver_xy) + u * ahead, np.zeros(2))
+    got = crowd._detour(p, side, g)
+    assert np.array_equal(got, _detour_on_vectors(p, side, g, crowd.params))
