@@ -17,6 +17,9 @@ BYSTANDER_RANGE = 3.0  # m: non-targets this close to the robot count as bystand
 # is said once, when the arm starts, so it is an event (`please`), shown over the arm phase.
 PHASES = ("unknown", "pick-up", "waiting", "gaze", "approach", "arm", "handover", "pass", "end")
 _PHASE = {name: i for i, name in enumerate(PHASES)}
+# The rows recorded where there is no point (shared, read-only: `arrays` copies the rows).
+_NAN2, _NAN3 = np.full(2, np.nan), np.full(3, np.nan)
+_NAN2.flags.writeable = _NAN3.flags.writeable = False
 
 
 class _Source(Protocol):
@@ -56,15 +59,15 @@ def planned_points(controller: _Source) -> tuple[np.ndarray, np.ndarray]:
     """(G_ready, WayPoint) the controller drives to now, NaN where it has none. G_ready is the
     timeline's (set only by controllers that approach to one side); WayPoint is read from the
     formation controller (or the plan) when the controller has one."""
-    nan = np.full(2, np.nan)
     g = controller.timeline.g_ready
     if g is None or controller.target_track_id is None:
-        return nan, nan
+        return np.full(2, np.nan), np.full(2, np.nan)
     formation = getattr(controller, "formation", None)
     wp = getattr(formation, "waypoint", None)
     if wp is None:
         wp = getattr(getattr(controller, "plan", None), "waypoint", None)
-    return np.asarray(g, dtype=float), nan if wp is None else np.asarray(wp, dtype=float)
+    wp = np.full(2, np.nan) if wp is None else np.asarray(wp, dtype=float)
+    return np.asarray(g, dtype=float), wp
 
 
 @dataclass
@@ -111,23 +114,27 @@ class Recording:
         handover: bool = False,
         please: bool = False,
     ) -> None:
+        # np.array copies: the recording keeps its own rows, whoever owns the arguments.
         step = len(self.t)
         self.t.append(t)
-        self.robot.append(np.asarray(robot, dtype=float).copy())
+        self.robot.append(np.array(robot, dtype=float))
         self.arm.append(float(arm))
-        if len(ids):
-            rows = np.column_stack([np.full(len(ids), step), ids, xy])
+        n = len(ids)
+        if n:
+            rows = np.empty((n, 4))  # (step, person, x, y), as np.column_stack would give
+            rows[:, 0] = step
+            rows[:, 1] = ids
+            rows[:, 2:] = xy
             self.people.append(rows)
-        nan3 = np.full(3, np.nan)
-        self.flyer.append(nan3 if flyer is None else np.asarray(flyer, dtype=float).copy())
-        self.hand.append(nan3 if hand is None else np.asarray(hand, dtype=float).copy())
+        self.flyer.append(_NAN3 if flyer is None else np.array(flyer, dtype=float))
+        self.hand.append(_NAN3 if hand is None else np.array(hand, dtype=float))
         self.please.append(bool(please))
         source = self._source
         if source is None:
             self.phase.append(_PHASE["handover" if handover else "unknown"])
             self.target.append(-1)
-            self.g_ready.append(np.full(2, np.nan))
-            self.waypoint.append(np.full(2, np.nan))
+            self.g_ready.append(_NAN2)
+            self.waypoint.append(_NAN2)
             return
         self.phase.append(_PHASE[controller_phase(source, handover)])
         track = source.target_track_id

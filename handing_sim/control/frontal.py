@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from handing_sim.control.formation import heading_rate
-from handing_sim.control.loop import HandingController
+from handing_sim.control.loop import HandingController, TargetView
 from handing_sim.control.target_decider import wrap_angle
 from handing_sim.core.geometry import Geometry
 from handing_sim.core.tracks import Track
@@ -55,16 +55,10 @@ class FrontalPursuitController(HandingController):
         """The point the base heads for this tick: the target's latest tracked position."""
         return pos
 
-    def _drive(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> tuple[float, float]:
+    def _drive(self, view: TargetView) -> tuple[float, float]:
         """Toward `_aim`'s point, braking so as to stand still 1.2 m from the target."""
         fp, kin = self.params.frontal, self.kin
+        state, track, pos = view.state, view.track, view.pos
         rel = pos - state.pose[:2]
         dist = norm(rel)
         gap = dist - fp.stop_distance
@@ -94,17 +88,10 @@ class FrontalPursuitController(HandingController):
         """A further limit on the forward speed this tick (none for pursuit)."""
         return math.inf
 
-    def _arm_due(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> bool:
+    def _arm_due(self, view: TargetView) -> bool:
         """Within stop_distance + arm_lead (1.7 m) of the target's latest position."""
         fp = self.params.frontal
-        return norm(pos - state.pose[:2]) <= fp.stop_distance + fp.arm_lead
+        return norm(view.pos - view.state.pose[:2]) <= fp.stop_distance + fp.arm_lead
 
 
 class FrontalController(FrontalPursuitController):

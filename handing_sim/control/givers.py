@@ -17,10 +17,9 @@ import numpy as np
 
 from handing_sim.control.formation import go_to, heading_rate
 from handing_sim.control.gesture import default_arm_time_fn
-from handing_sim.control.loop import HandingController
+from handing_sim.control.loop import HandingController, TargetView
 from handing_sim.control.params import KinematicsParams
 from handing_sim.control.target_decider import wrap_angle
-from handing_sim.core.tracks import Track
 from handing_sim.robot.command import RobotState
 
 
@@ -73,15 +72,9 @@ class StandingGiver(HumanGiver):
             self.params.station.return_radius,
         )
 
-    def _drive(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> tuple[float, float]:
-        rel = pos - state.pose[:2]
+    def _drive(self, view: TargetView) -> tuple[float, float]:
+        state = view.state
+        rel = view.pos - state.pose[:2]
         err = float(wrap_angle(np.arctan2(rel[1], rel[0]) - state.pose[2]))
         return 0.0, heading_rate(err, self.kin, self.params.formation.heading_gain)
 
@@ -91,7 +84,7 @@ class ExtendArmFirstAndWait(StandingGiver):
 
     name = "extend_arm_first_and_wait"
 
-    def _arm_due(self, *args: object) -> bool:
+    def _arm_due(self, view: TargetView) -> bool:
         return True
 
 
@@ -100,19 +93,12 @@ class WaitAndExtendArmNearby(StandingGiver):
 
     name = "wait_and_extend_arm_nearby"
 
-    def _arm_due(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> bool:
+    def _arm_due(self, view: TargetView) -> bool:
         """True when, an arm time from now, the target (eq. 7) will be within the handing
         distance, or its closest approach comes within the arm time."""
-        arm_time = self.arm_timer.for_height(self.gesture.height.value or track.height)
-        rel = pos - state.pose[:2]
-        vel = track.velocity
+        arm_time = self.arm_timer.for_height(self.gesture.height.value or view.track.height)
+        rel = view.pos - view.state.pose[:2]
+        vel = view.track.velocity
         ahead = rel + vel * arm_time
         if float(np.linalg.norm(ahead)) <= self.params.giver.handover_distance:
             return True
@@ -126,7 +112,7 @@ class ExtendArmFirstAndApproach(HumanGiver):
 
     name = "extend_arm_first_and_approach"
 
-    def _arm_due(self, *args: object) -> bool:
+    def _arm_due(self, view: TargetView) -> bool:
         return True
 
 

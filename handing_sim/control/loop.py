@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -40,6 +40,7 @@ __all__ = [
     "EndReason",
     "HandingController",
     "ProposedController",
+    "TargetView",
     "Timeline",
 ]
 
@@ -105,6 +106,16 @@ class ControlLoop:
         self.steps += 1
         self._next = state.t + self.period_s
         return command
+
+
+class TargetView(NamedTuple):
+    """What a variant's `_drive` and `_arm_due` are given of one tick with a target."""
+
+    t: float  # s, now
+    state: RobotState
+    track: Track  # the target's track (its velocity the decider's filtered one)
+    pos: np.ndarray  # (2,) the target's position extrapolated to now, m
+    heading: np.ndarray | None  # its last known unit direction of motion (None: not yet)
 
 
 def _base_limits(kin: KinematicsParams) -> BaseLimits:
@@ -183,15 +194,14 @@ class HandingController:
         self.home = np.asarray(home_pose, dtype=float).copy()
         self.rng = rng
         self.arm_timer = ArmTimer(p.gesture.k, self.arm_speed_scale, self._arm_fn)
-        self.decider = TargetDecider(
-            self._decider_params(), self.kin, self.arm_timer, geometry, self._region()
-        )
-        self.formation = FormationController(p.formation, self._decider_params(), self.kin)
+        # The decider's parameters, once per trial (a variant may build them).
+        self._dp = dp = self._decider_params()
+        self.decider = TargetDecider(dp, self.kin, self.arm_timer, geometry, self._region())
+        self.formation = FormationController(p.formation, dp, self.kin)
         self.gesture = GestureController(p.gesture)
         self.safety = SafetyLayer(p.safety, geometry)
         self._timeline = Timeline()
         self._finished = False
-        dp = self._decider_params()
         # The decider keeps the tracks' directions of motion; the follower reads them for the
         # pass test and carries a re-identified target's over to its new id.
         self.follower = TargetFollower(
@@ -201,7 +211,8 @@ class HandingController:
         self._t_decide = -math.inf
 
     def step(self, state: RobotState, frame: TrackFrame) -> RobotCommand:
-        """One 10 Hz decision."""
+        """One 10 Hz decision. A finished interaction stands still, whatever `state` and
+        `frame` say (so the trial need not build them for it)."""
         t = state.t
         if self._finished:
             return RobotCommand()
@@ -224,14 +235,14 @@ class HandingController:
         near = (
             self.follows_plan
             and self.plan is not None
-            and norm(state.pose[:2] - self.plan.g_ready) <= self._decider_params().commit_radius
+            and norm(state.pose[:2] - self.plan.g_ready) <= self._dp.commit_radius
         )
         committed = (
             self.gesture.t_armstart is not None
             or near
             or (self.follows_plan and self.formation.phase is Phase.ARRIVED)
         )
-        period = self._decider_params().period_s
+        period = self._dp.period_s
         coasting = track is not None and frame.by_id(track.track_id) is None
         replan = self.plan is None or self.follows_plan
         if replan and not committed and not coasting and t - self._t_decide >= period - 1e-9:
@@ -249,7 +260,9 @@ class HandingController:
         plan = self.plan
         smoothed = self.decider.velocity_of(track.track_id)
         if smoothed is not None:
-            track = dataclasses.replace(track, velocity=smoothed)
+            # The track with the filtered velocity (what dataclasses.replace makes, directly).
+            tr = track
+            track = Track(tr.track_id, tr.position, smoothed, tr.height, tr.t, tr.age)
         pos = track.position + track.velocity * (t - track.t)
         heading = self.decider.heading_of(track.track_id)
         if follower.passed(heading, state.pose[:2], pos):
@@ -257,8 +270,9 @@ class HandingController:
         if t > plan.t_ready + self.params.gesture.hold_timeout_s:
             return self._finish(t, EndReason.TIMEOUT)
 
-        v, omega = self._drive(t, state, track, pos, heading)
-        arm_due = self._arm_due(t, state, track, pos, heading)
+        view = TargetView(t, state, track, pos, heading)
+        v, omega = self._drive(view)
+        arm_due = self._arm_due(view)
         look = self._look_point(state, pos, track.velocity, omega)
         gaze, hand_h, extension, say = self.gesture.command(t, look, track.height, arm_due)
         tl = self._timeline
@@ -373,32 +387,19 @@ class HandingController:
         """Base command while no target is chosen: stand still."""
         return 0.0, 0.0
 
-    def _drive(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> tuple[float, float]:
+    def _drive(self, view: TargetView) -> tuple[float, float]:
         """Base command toward the target: the spatial formation controller (eq. 8)."""
+        t, state, track, pos, heading = view
         self.formation.update(t, self.plan, pos, track.velocity, heading)
         return self.formation.command(t, state.pose, self.plan.t_ready, pos)
 
-    def _arm_due(
-        self,
-        t: float,
-        state: RobotState,
-        track: Track,
-        pos: np.ndarray,
-        heading: np.ndarray | None,
-    ) -> bool:
+    def _arm_due(self, view: TargetView) -> bool:
         """Whether the arm starts this tick: at t_armstart = t_ready - EstimatedArmTime, for
         the target's mean measured height, rounded to the nearest tick."""
-        height = self.gesture.height.value or track.height
+        height = self.gesture.height.value or view.track.height
         arm_time = self.arm_timer.for_height(height)
         t_arm = GestureController.arm_start_time(self.plan.t_ready, arm_time)
-        return t >= t_arm - self.params.control_period_s / 2
+        return view.t >= t_arm - self.params.control_period_s / 2
 
 
 class ProposedController(HandingController):

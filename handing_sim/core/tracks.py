@@ -6,7 +6,7 @@ sensor measures it)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +29,11 @@ class TrackFrame:
 
     t: float
     tracks: tuple[Track, ...]
+    # `arrays()` of the tracks, read-only, when whoever made the frame has them already (the
+    # tracker does); else built on the first call.
+    _arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, repr=False, compare=False
+    )
 
     def by_id(self, track_id: int) -> Track | None:
         for track in self.tracks:
@@ -37,10 +42,20 @@ class TrackFrame:
         return None
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(ids (n,), positions (n, 2), velocities (n, 2), heights (n,)) for vectorised use."""
-        n = len(self.tracks)
-        ids = np.fromiter((tr.track_id for tr in self.tracks), dtype=np.int64, count=n)
-        pos = np.array([tr.position for tr in self.tracks], dtype=float).reshape(n, 2)
-        vel = np.array([tr.velocity for tr in self.tracks], dtype=float).reshape(n, 2)
-        h = np.fromiter((tr.height for tr in self.tracks), dtype=float, count=n)
-        return ids, pos, vel, h
+        """(ids (n,), positions (n, 2), velocities (n, 2), heights (n,)) for vectorised use;
+        read-only (one set per frame, shared by every caller)."""
+        if self._arrays is None:
+            object.__setattr__(self, "_arrays", _arrays_of(self.tracks))
+        assert self._arrays is not None
+        return self._arrays
+
+
+def _arrays_of(tracks: tuple[Track, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    n = len(tracks)
+    ids = np.fromiter((tr.track_id for tr in tracks), dtype=np.int64, count=n)
+    pos = np.array([tr.position for tr in tracks], dtype=float).reshape(n, 2)
+    vel = np.array([tr.velocity for tr in tracks], dtype=float).reshape(n, 2)
+    h = np.fromiter((tr.height for tr in tracks), dtype=float, count=n)
+    for a in (ids, pos, vel, h):
+        a.flags.writeable = False
+    return ids, pos, vel, h

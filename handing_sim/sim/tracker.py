@@ -124,45 +124,38 @@ class PeopleTracker:
         else:
             covered = np.zeros((len(due), 0), dtype=bool)
         id_list, height_list = ids.tolist(), heights.tolist()
-        sigma, h_sigma = cfg.position_sigma, cfg.height_sigma
-        for (t, _), p, cover in zip(due, points, covered, strict=True):
+        sigma, h_sigma, dropout = cfg.position_sigma, cfg.height_sigma, cfg.dropout
+        window, timeout = cfg.velocity_window, cfg.lost_timeout
+        rng, tracks, owner = self.rng, self._tracks, self._owner
+        for (t, _), p, cover in zip(due, points, covered.tolist(), strict=True):
             self._next_sample = (
                 t + period if self._next_sample == -math.inf else max(self._next_sample + period, t)
             )
             # Draw every random number for every person, detected or not, so that one person's
             # coverage never changes the noise another person gets.
-            miss = self.rng.random(n) < cfg.dropout
-            noise = self.rng.normal(0.0, 1.0, size=(n, 3))
-            horizon = t - cfg.velocity_window - 1e-9
-            # Plain floats: the same arithmetic as on the arrays' elements, without their
-            # overhead.
-            rows = zip(
-                id_list,
-                p.tolist(),
-                height_list,
-                noise.tolist(),
-                (cover & ~miss).tolist(),
-                strict=True,
-            )
-            for pid, (x, y), height, (nx, ny, nh), seen in rows:
-                if not seen:
+            uniform = rng.random(n).tolist()
+            noise = rng.normal(0.0, 1.0, size=(n, 3)).tolist()
+            horizon = t - window - 1e-9
+            # Plain floats: the same arithmetic and comparisons as on the arrays' elements,
+            # without their overhead.
+            rows = zip(id_list, p.tolist(), height_list, noise, cover, uniform, strict=True)
+            for pid, (x, y), height, (nx, ny, nh), covered_now, u in rows:
+                if not covered_now or u < dropout:  # off the covered floor, or missed
                     continue
-                tr = self._tracks.get(pid)
+                tr = tracks.get(pid)
                 if tr is None:
                     tr = _Track(self._next_id, pid, t)
-                    self._owner[self._next_id] = pid
+                    owner[self._next_id] = pid
                     self._next_id += 1
-                    self._tracks[pid] = tr
+                    tracks[pid] = tr
                 samples = tr.samples
                 samples.append((t, x + sigma * nx, y + sigma * ny))
                 tr.height_sum += height + h_sigma * nh
                 tr.height_n += 1
                 while samples and samples[0][0] < horizon:
                     samples.popleft()
-            for pid in [
-                q for q, tr in self._tracks.items() if t - tr.samples[-1][0] > cfg.lost_timeout
-            ]:
-                del self._tracks[pid]
+            for pid in [q for q, tr in tracks.items() if t - tr.samples[-1][0] > timeout]:
+                del tracks[pid]
 
     def frame(self, t: float) -> TrackFrame:
         """The live tracks at time `t`, in ascending id order."""

@@ -22,7 +22,7 @@ import numpy as np
 from handing_sim.analysis import coding
 from handing_sim.analysis.agreement import ground_truth_reaction
 from handing_sim.analysis.recording import Recording, bystander_deviation, observation
-from handing_sim.control.loop import Controller
+from handing_sim.control.loop import Controller, HandingController
 from handing_sim.control.registry import make_controller
 from handing_sim.control.timeline import Timeline
 from handing_sim.core.seeding import condition_seed, flow_seed, trial_seed_int
@@ -321,9 +321,11 @@ class TrialSession:
             self.handover_t, self.handover_person = ts, person
             if person is not None:
                 crowd.on_handover(person, ts)
-        speed = float(abs(world.robot_twist()[0]))
-        for slot in outcome.touching - self._touching:
-            self.contact_events.append((t, bodies.person_at(slot), speed))
+        began = outcome.touching - self._touching
+        if began:  # the robot's speed only where a contact began (it is what the event keeps)
+            speed = float(abs(world.robot_twist()[0]))
+            for slot in began:
+                self.contact_events.append((t, bodies.person_at(slot), speed))
         self._touching = outcome.touching
         self.step_index += 1
         self.t = self.step_index * CONTROL_DT
@@ -478,7 +480,12 @@ class ControllerTask:
         self.controller.reset(session.scenario.hall, session.home, rng)
 
     def before_step(self, episode: Episode) -> RobotCommand:
-        return self.controller.step(self.session.robot_state(), episode.frame())
+        controller = self.controller
+        if isinstance(controller, HandingController) and controller.finished:
+            # A finished HandingController stands still whatever it is shown (the first rule
+            # of its step): the robot's state and the tracker's frame are not built for it.
+            return RobotCommand()
+        return controller.step(self.session.robot_state(), episode.frame())
 
     def after_step(self, episode: Episode, outcome: StepOutcome) -> None:
         if self.on_step is not None:
