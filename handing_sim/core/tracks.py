@@ -29,10 +29,10 @@ class TrackFrame:
 
     t: float
     tracks: tuple[Track, ...]
-    # `arrays()` of the tracks, read-only, when whoever made the frame has them already (the
-    # tracker does); else built on the first call.
+    # `arrays()`, built on its first call: the decider, the safety layer and the env read the
+    # same frame's arrays several times per control step.
     _arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
-        default=None, repr=False, compare=False
+        default=None, init=False, repr=False, compare=False
     )
 
     def by_id(self, track_id: int) -> Track | None:
