@@ -162,7 +162,7 @@ class PeopleTracker:
         cfg = self.config
         live = [
             tr
-            for tr in sorted(self._tracks.values(), key=lambda r: r.track_id)
+            for tr in sorted(self._tracks.values(), key=_track_id)
             if t - tr.samples[-1][0] <= cfg.lost_timeout
         ]
         fits: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -171,23 +171,18 @@ class PeopleTracker:
             by_count.setdefault(len(tr.samples), []).append(tr)
         for count, group in by_count.items():
             if count >= cfg.min_velocity_samples:
-                fits.update(_line_fits(group, count))
+                pos, vel = _line_fits(group, count)
+                ids = [tr.track_id for tr in group]
+                fits.update(zip(ids, zip(pos, vel, strict=True), strict=True))
             else:
                 for tr in group:
                     fits[tr.track_id] = (np.array(tr.samples[-1][1:]), np.zeros(2))
         out = []
         for tr in live:
             pos, vel = fits[tr.track_id]
-            out.append(
-                Track(
-                    track_id=tr.track_id,
-                    position=pos,
-                    velocity=vel,
-                    height=tr.height_sum / tr.height_n,
-                    t=tr.samples[-1][0],
-                    age=t - tr.born,
-                )
-            )
+            # Track(track_id, position, velocity, height, t, age)
+            height = tr.height_sum / tr.height_n
+            out.append(Track(tr.track_id, pos, vel, height, tr.samples[-1][0], t - tr.born))
         return TrackFrame(t, tuple(out))
 
     def person_of(self, track_id: int) -> int | None:
@@ -195,21 +190,25 @@ class PeopleTracker:
         return self._owner.get(track_id)
 
 
-def _line_fits(group: list[_Track], count: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """(position, velocity) at each track's latest sample, by track id, from the least-squares
-    line through its `count` samples: the tracks of one length at once. The sums run over
-    each track's samples in the same order as for one track alone (the means through
-    np.add.reduce, as np.mean does; the two dot products one track at a time, through the
-    same BLAS calls), so a track's fit does not depend on which others share its length."""
-    s = np.array([list(tr.samples) for tr in group]).reshape(len(group), count, 3)
+def _track_id(track: _Track) -> int:
+    return track.track_id
+
+
+def _line_fits(group: list[_Track], count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(positions (g, 2), velocities (g, 2)) at each track's latest sample, from the
+    least-squares line through its `count` samples: the g tracks of one length at once. The
+    sums run over each track's samples in the same order as for one track alone (the means
+    through np.add.reduce, as np.mean does; the two dot products through np.matmul over the
+    stack of tracks, which makes for each track the BLAS call of its own vector @ matrix and
+    vector @ vector), so a track's fit does not depend on which others share its length."""
+    g = len(group)
+    s = np.array([list(tr.samples) for tr in group]).reshape(g, count, 3)
     tt = s[:, :, 0] - s[:, -1:, 0]
     t_mean = np.add.reduce(tt, axis=1) / count
     tc = tt - t_mean[:, None]
     p = s[:, :, 1:]
     p_mean = np.add.reduce(p, axis=1) / count
     dev = p - p_mean[:, None, :]
-    fits = {}
-    for k, tr in enumerate(group):
-        vel = (tc[k] @ dev[k]) / float(tc[k] @ tc[k])
-        fits[tr.track_id] = (p_mean[k] + vel * (0.0 - t_mean[k]), vel)
-    return fits
+    row = tc[:, None, :]  # (g, 1, count)
+    vel = np.matmul(row, dev)[:, 0] / np.matmul(row, tc[:, :, None])[:, 0]
+    return p_mean + vel * (0.0 - t_mean)[:, None], vel
