@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handing_sim.control.formation import go_to, heading_rate
+from handing_sim.control.formation import heading_rate
 from handing_sim.control.gesture import default_arm_time_fn
 from handing_sim.control.loop import HandingController, TargetView
 from handing_sim.control.params import KinematicsParams
@@ -63,14 +63,7 @@ class StandingGiver(HumanGiver):
 
     def _idle(self, state: RobotState) -> tuple[float, float]:
         """Walk to the spot if elsewhere (before the first target), then face home's heading."""
-        return go_to(
-            state.pose,
-            self.spot,
-            float(self.home[2]),
-            self.kin,
-            self.params.formation,
-            self.params.station.return_radius,
-        )
+        return self._return_to(state, self.spot)
 
     def _drive(self, view: TargetView) -> tuple[float, float]:
         state = view.state

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from handing_sim.control.following import TargetFollower
-from handing_sim.control.formation import FormationController, Phase
+from handing_sim.control.formation import FormationController, Phase, go_to
 from handing_sim.control.gesture import ArmTimeFn, ArmTimer, GestureController
 from handing_sim.control.params import ControllerParams, DeciderParams, KinematicsParams
 from handing_sim.control.safety import SafetyLayer
@@ -386,6 +386,18 @@ class HandingController:
     def _idle(self, state: RobotState) -> tuple[float, float]:
         """Base command while no target is chosen: stand still."""
         return 0.0, 0.0
+
+    def _return_to(self, state: RobotState, spot: np.ndarray) -> tuple[float, float]:
+        """An `_idle` for variants that wait at a spot: walk to `spot` if elsewhere, then face
+        home's heading."""
+        return go_to(
+            state.pose,
+            spot,
+            float(self.home[2]),
+            self.kin,
+            self.params.formation,
+            self.params.station.return_radius,
+        )
 
     def _drive(self, view: TargetView) -> tuple[float, float]:
         """Base command toward the target: the spatial formation controller (eq. 8)."""

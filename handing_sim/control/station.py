@@ -14,7 +14,6 @@ import dataclasses
 
 import numpy as np
 
-from handing_sim.control.formation import go_to
 from handing_sim.control.loop import HandingController
 from handing_sim.control.params import DeciderParams
 from handing_sim.robot.command import RobotState
@@ -40,11 +39,4 @@ class StationController(HandingController):
         return self.spot, self.params.station.radius
 
     def _idle(self, state: RobotState) -> tuple[float, float]:
-        return go_to(
-            state.pose,
-            self.spot,
-            float(self.home[2]),
-            self.kin,
-            self.params.formation,
-            self.params.station.return_radius,
-        )
+        return self._return_to(state, self.spot)
