@@ -115,19 +115,18 @@ class PeopleTracker:
         period = cfg.sample_period
         ids = np.asarray(person_ids, dtype=np.int64)
         n = len(ids)
-        points = [np.asarray(p, dtype=float).reshape(n, 2) for _, p in due]
+        points = np.concatenate([np.asarray(p, dtype=float).reshape(n, 2) for _, p in due])
         heights = np.asarray(heights, dtype=float)
         if n:
-            covered = self.geometry.walkable(np.concatenate(points), cfg.edge_margin).reshape(
-                len(due), n
-            )
+            covered = self.geometry.walkable(points, cfg.edge_margin).reshape(len(due), n)
         else:
             covered = np.zeros((len(due), 0), dtype=bool)
         id_list, height_list = ids.tolist(), heights.tolist()
         sigma, h_sigma, dropout = cfg.position_sigma, cfg.height_sigma, cfg.dropout
         window, timeout = cfg.velocity_window, cfg.lost_timeout
         rng, tracks, owner = self.rng, self._tracks, self._owner
-        for (t, _), p, cover in zip(due, points, covered.tolist(), strict=True):
+        measured = points.reshape(len(due), n, 2).tolist()
+        for (t, _), xy_now, cover in zip(due, measured, covered.tolist(), strict=True):
             self._next_sample = (
                 t + period if self._next_sample == -math.inf else max(self._next_sample + period, t)
             )
@@ -138,7 +137,7 @@ class PeopleTracker:
             horizon = t - window - 1e-9
             # Plain floats: the same arithmetic and comparisons as on the arrays' elements,
             # without their overhead.
-            rows = zip(id_list, p.tolist(), height_list, noise, cover, uniform, strict=True)
+            rows = zip(id_list, xy_now, height_list, noise, cover, uniform, strict=True)
             for pid, (x, y), height, (nx, ny, nh), covered_now, u in rows:
                 if not covered_now or u < dropout:  # off the covered floor, or missed
                     continue
