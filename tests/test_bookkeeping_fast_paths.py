@@ -178,3 +178,26 @@ def test_a_finished_controller_stands_still_unshown(name: str) -> None:
     task = ControllerTask(controller, _Unseen())  # type: ignore[arg-type]
     command = task.before_step(_Unseen())  # type: ignore[arg-type]
     assert command == RobotCommand()
+
+
+def test_a_variant_with_its_own_step_is_still_shown_the_hall_when_finished() -> None:
+    shown = []
+
+    class Gazing(type(make_controller("proposed"))):  # type: ignore[misc]
+        def step(self, state, frame):  # type: ignore[no-untyped-def]
+            shown.append((state, frame))
+            return RobotCommand()
+
+    class Session:
+        def robot_state(self) -> str:
+            return "state"
+
+    class Episode:
+        def frame(self) -> str:
+            return "frame"
+
+    controller = Gazing()
+    controller.reset(Geometry(), np.array([2.5, -2.0, math.pi]), np.random.default_rng(0))
+    controller._finished = True
+    ControllerTask(controller, Session()).before_step(Episode())  # type: ignore[arg-type]
+    assert shown == [("state", "frame")]

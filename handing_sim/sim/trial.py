@@ -481,9 +481,10 @@ class ControllerTask:
 
     def before_step(self, episode: Episode) -> RobotCommand:
         controller = self.controller
-        if isinstance(controller, HandingController) and controller.finished:
+        if controller.finished and type(controller).step is HandingController.step:
             # A finished HandingController stands still whatever it is shown (the first rule
-            # of its step): the robot's state and the tracker's frame are not built for it.
+            # of its step, unless a variant overrides it): the robot's state and the tracker's
+            # frame are not built for it.
             return RobotCommand()
         return controller.step(self.session.robot_state(), episode.frame())
 
