@@ -115,61 +115,53 @@ class PeopleTracker:
         period = cfg.sample_period
         ids = np.asarray(person_ids, dtype=np.int64)
         n = len(ids)
-        points = [np.asarray(p, dtype=float).reshape(n, 2) for _, p in due]
+        points = np.concatenate([np.asarray(p, dtype=float).reshape(n, 2) for _, p in due])
         heights = np.asarray(heights, dtype=float)
         if n:
-            covered = self.geometry.walkable(np.concatenate(points), cfg.edge_margin).reshape(
-                len(due), n
-            )
+            covered = self.geometry.walkable(points, cfg.edge_margin).reshape(len(due), n)
         else:
             covered = np.zeros((len(due), 0), dtype=bool)
         id_list, height_list = ids.tolist(), heights.tolist()
-        sigma, h_sigma = cfg.position_sigma, cfg.height_sigma
-        for (t, _), p, cover in zip(due, points, covered, strict=True):
+        sigma, h_sigma, dropout = cfg.position_sigma, cfg.height_sigma, cfg.dropout
+        window, timeout = cfg.velocity_window, cfg.lost_timeout
+        rng, tracks, owner = self.rng, self._tracks, self._owner
+        measured = points.reshape(len(due), n, 2).tolist()
+        for (t, _), xy_now, cover in zip(due, measured, covered.tolist(), strict=True):
             self._next_sample = (
                 t + period if self._next_sample == -math.inf else max(self._next_sample + period, t)
             )
             # Draw every random number for every person, detected or not, so that one person's
             # coverage never changes the noise another person gets.
-            miss = self.rng.random(n) < cfg.dropout
-            noise = self.rng.normal(0.0, 1.0, size=(n, 3))
-            horizon = t - cfg.velocity_window - 1e-9
-            # Plain floats: the same arithmetic as on the arrays' elements, without their
-            # overhead.
-            rows = zip(
-                id_list,
-                p.tolist(),
-                height_list,
-                noise.tolist(),
-                (cover & ~miss).tolist(),
-                strict=True,
-            )
-            for pid, (x, y), height, (nx, ny, nh), seen in rows:
-                if not seen:
+            uniform = rng.random(n).tolist()
+            noise = rng.normal(0.0, 1.0, size=(n, 3)).tolist()
+            horizon = t - window - 1e-9
+            # Plain floats: the same arithmetic and comparisons as on the arrays' elements,
+            # without their overhead.
+            rows = zip(id_list, xy_now, height_list, noise, cover, uniform, strict=True)
+            for pid, (x, y), height, (nx, ny, nh), covered_now, u in rows:
+                if not covered_now or u < dropout:  # off the covered floor, or missed
                     continue
-                tr = self._tracks.get(pid)
+                tr = tracks.get(pid)
                 if tr is None:
                     tr = _Track(self._next_id, pid, t)
-                    self._owner[self._next_id] = pid
+                    owner[self._next_id] = pid
                     self._next_id += 1
-                    self._tracks[pid] = tr
+                    tracks[pid] = tr
                 samples = tr.samples
                 samples.append((t, x + sigma * nx, y + sigma * ny))
                 tr.height_sum += height + h_sigma * nh
                 tr.height_n += 1
                 while samples and samples[0][0] < horizon:
                     samples.popleft()
-            for pid in [
-                q for q, tr in self._tracks.items() if t - tr.samples[-1][0] > cfg.lost_timeout
-            ]:
-                del self._tracks[pid]
+            for pid in [q for q, tr in tracks.items() if t - tr.samples[-1][0] > timeout]:
+                del tracks[pid]
 
     def frame(self, t: float) -> TrackFrame:
         """The live tracks at time `t`, in ascending id order."""
         cfg = self.config
         live = [
             tr
-            for tr in sorted(self._tracks.values(), key=lambda r: r.track_id)
+            for tr in sorted(self._tracks.values(), key=_track_id)
             if t - tr.samples[-1][0] <= cfg.lost_timeout
         ]
         fits: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -178,23 +170,18 @@ class PeopleTracker:
             by_count.setdefault(len(tr.samples), []).append(tr)
         for count, group in by_count.items():
             if count >= cfg.min_velocity_samples:
-                fits.update(_line_fits(group, count))
+                pos, vel = _line_fits(group, count)
+                ids = [tr.track_id for tr in group]
+                fits.update(zip(ids, zip(pos, vel, strict=True), strict=True))
             else:
                 for tr in group:
                     fits[tr.track_id] = (np.array(tr.samples[-1][1:]), np.zeros(2))
         out = []
         for tr in live:
             pos, vel = fits[tr.track_id]
-            out.append(
-                Track(
-                    track_id=tr.track_id,
-                    position=pos,
-                    velocity=vel,
-                    height=tr.height_sum / tr.height_n,
-                    t=tr.samples[-1][0],
-                    age=t - tr.born,
-                )
-            )
+            # Track(track_id, position, velocity, height, t, age)
+            height = tr.height_sum / tr.height_n
+            out.append(Track(tr.track_id, pos, vel, height, tr.samples[-1][0], t - tr.born))
         return TrackFrame(t, tuple(out))
 
     def person_of(self, track_id: int) -> int | None:
@@ -202,21 +189,25 @@ class PeopleTracker:
         return self._owner.get(track_id)
 
 
-def _line_fits(group: list[_Track], count: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """(position, velocity) at each track's latest sample, by track id, from the least-squares
-    line through its `count` samples: the tracks of one length at once. The sums run over
-    each track's samples in the same order as for one track alone (the means through
-    np.add.reduce, as np.mean does; the two dot products one track at a time, through the
-    same BLAS calls), so a track's fit does not depend on which others share its length."""
-    s = np.array([list(tr.samples) for tr in group]).reshape(len(group), count, 3)
+def _track_id(track: _Track) -> int:
+    return track.track_id
+
+
+def _line_fits(group: list[_Track], count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(positions (g, 2), velocities (g, 2)) at each track's latest sample, from the
+    least-squares line through its `count` samples: the g tracks of one length at once. The
+    sums run over each track's samples in the same order as for one track alone (the means
+    through np.add.reduce, as np.mean does; the two dot products through np.matmul over the
+    stack of tracks, which makes for each track the BLAS call of its own vector @ matrix and
+    vector @ vector), so a track's fit does not depend on which others share its length."""
+    g = len(group)
+    s = np.array([list(tr.samples) for tr in group]).reshape(g, count, 3)
     tt = s[:, :, 0] - s[:, -1:, 0]
     t_mean = np.add.reduce(tt, axis=1) / count
     tc = tt - t_mean[:, None]
     p = s[:, :, 1:]
     p_mean = np.add.reduce(p, axis=1) / count
     dev = p - p_mean[:, None, :]
-    fits = {}
-    for k, tr in enumerate(group):
-        vel = (tc[k] @ dev[k]) / float(tc[k] @ tc[k])
-        fits[tr.track_id] = (p_mean[k] + vel * (0.0 - t_mean[k]), vel)
-    return fits
+    row = tc[:, None, :]  # (g, 1, count)
+    vel = np.matmul(row, dev)[:, 0] / np.matmul(row, tc[:, :, None])[:, 0]
+    return p_mean + vel * (0.0 - t_mean)[:, None], vel
