@@ -51,11 +51,14 @@ class TrialConfig:
     # hall at 1.3 m/s (~9 s each) plus margin, so arrivals and departures balance.
     warmup_s: float = bounded(25.0, 0.0, 600.0, "s")
     # How the hall gets its crowd: "simulated" runs the crowd alone for warmup_s; "drawn" draws
-    # the people a warmup_s-long Poisson flow leaves on its routes (their number, places and
-    # attributes, handing_sim.pedestrians.hall_in_use) and simulates only the last settle_s of
-    # it, for the interactions to settle (benchmarks/warmup.py measures how long that takes). A
-    # pedestrian model that cannot take people already walking is warmed up by simulation.
-    warmup: str = field(default="simulated", metadata={"choices": WARMUP_MODES})
+    # the people a warmup_s-long Poisson flow leaves on its routes (their number, places,
+    # attributes and what their minds made of the robot on the way,
+    # handing_sim.pedestrians.hall_in_use) and simulates only the last settle_s of it, for the
+    # interactions to settle. Drawn is the default: benchmarks/warmup.py finds its crowd the
+    # same as the simulated one's from 0 s of settle on, at a quarter of the wall time, and
+    # benchmarks/equivalence.py its trials (docs/performance.md). A pedestrian model that
+    # cannot take people already walking is warmed up by simulation.
+    warmup: str = field(default="drawn", metadata={"choices": WARMUP_MODES})
     settle_s: float = bounded(4.0, 0.0, 600.0, "s", "drawn warm-up: simulated crowd time")
     # Wait for a target at most this long (then the trial is `no_target`).
     target_timeout_s: float = bounded(60.0, 1.0, 3600.0, "s")
