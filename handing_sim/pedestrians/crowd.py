@@ -240,12 +240,11 @@ class Crowd:
             placed += 1
         return placed
 
-    def _despawn(self, t: float) -> None:
+    def _despawn(self, t: float, people: list[_Person], xy: np.ndarray) -> None:
+        """Remove those of `people` (at `xy`) who left the walkable area or reached their goal."""
         radius = self.params.locomotion.goal_radius.value
-        if not self._people:
+        if not people:
             return
-        people = list(self._people.values())
-        xy = np.array([p.xy for p in people])
         out = ~self.geometry.walkable(xy, -0.2)
         to_goal = xy - self._roster_arrays(people).goals
         arrived = np.hypot(to_goal[:, 0], to_goal[:, 1]) <= radius
@@ -272,24 +271,27 @@ class Crowd:
     ) -> CrowdState:
         """Advance the crowd to time `t` and choose everyone's velocity for the next step."""
         t_prev = self._t_step
+        people = list(self._people.values())
+        pids = list(self._people)
+        xy, vel = self._positions(people), self._velocities(people)
         if t_prev is not None:
-            h = t - t_prev
-            for p in self._people.values():
-                p.xy = p.xy + p.vel * h
+            # Everyone at once: the same x + v h, coordinate by coordinate, as person by person.
+            xy = xy + vel * (t - t_prev)
+            for p, row in zip(people, xy, strict=True):
+                p.xy = row
         self._t_step = float(t)
         self._state = None
         self._giver = giver
-        self._despawn(t)
+        self._despawn(t, people, xy)
         self._spawn_due(t)
         if not self._people:
             return self.state()
-        people = list(self._people.values())
-        n = len(people)
+        if list(self._people) != pids:  # someone left or arrived: the arrays are rebuilt
+            people = list(self._people.values())
+            xy, vel = self._positions(people), self._velocities(people)
         roster = self._roster_arrays(people)
         pp = self.params
         dt = self.dt if t_prev is None else max(t - t_prev, 1e-9)
-        xy = np.array([p.xy for p in people], dtype=float).reshape(n, 2)
-        vel = np.array([p.vel for p in people], dtype=float).reshape(n, 2)
         yaw = np.array([p.yaw for p in people], dtype=float)
         minds = [p.mind for p in people]
         if giver is not None:
@@ -342,7 +344,20 @@ class Crowd:
             elif giver is not None and i.mode in (Mode.OBSERVE, Mode.STOP_TAKE, Mode.TURN_BACK):
                 d = giver.position - p.xy
                 p.yaw = math.atan2(d[1], d[0])
-        return self.state()
+        # The state shows where everyone is (`xy`, where the step began) and the velocities
+        # just chosen (`new`, of which each p.vel is a row): the arrays themselves, not copies.
+        self._state = self._state_of(people, xy, new)
+        return self._state
+
+    @staticmethod
+    def _positions(people: list[_Person]) -> np.ndarray:
+        """Everyone's position (n, 2)."""
+        return np.array([p.xy for p in people], dtype=float).reshape(len(people), 2)
+
+    @staticmethod
+    def _velocities(people: list[_Person]) -> np.ndarray:
+        """Everyone's velocity (n, 2)."""
+        return np.array([p.vel for p in people], dtype=float).reshape(len(people), 2)
 
     def _hear(
         self, t_prev: float, t: float, xy: np.ndarray, minds: list[Mind], giver: GiverAppearance
@@ -374,6 +389,8 @@ class Crowd:
         `yaw`: everyone's at the step's start)."""
         sp = self.params.social
         for k, p in enumerate(people):
+            if p.mind.look_point is None:  # no look to end (`look_over` would do nothing)
+                continue
             p.mind.look_over(t)
             if p.mind.intent is not intents[k] and p.mind.intent.mode is Mode.WALK:
                 intents[k] = p.mind.intent
@@ -384,7 +401,7 @@ class Crowd:
         walkers = [k for k, p in enumerate(people) if p.mind.may_look and not standing[k]]
         if not walkers:
             return
-        facing = np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+        facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
         seen = seen_standing(xy, speed, heading, self.params.perception.fov_half_angle.value, sp)
         for k in walkers:
@@ -409,12 +426,16 @@ class Crowd:
         from the others' positions and velocities, before ORCA."""
         speed = np.hypot(pref[:, 0], pref[:, 1])
         going = speed > 1e-9
-        # Along the preferred velocity, or where the body walks (or faces) when it prefers none.
-        heading = np.where(
-            going[:, None],
-            pref / np.where(going, speed, 1.0)[:, None],
-            headings_of(vel, yaw, np.hypot(vel[:, 0], vel[:, 1])),
-        )
+        # Along the preferred velocity, or where the body walks (or faces) when it prefers none
+        # (when all prefer one, the same quotients without the bodies' headings).
+        if going.all():
+            heading = pref / speed[:, None]
+        else:
+            heading = np.where(
+                going[:, None],
+                pref / np.where(going, speed, 1.0)[:, None],
+                headings_of(vel, yaw, np.hypot(vel[:, 0], vel[:, 1])),
+            )
         return give_way(
             xy,
             vel,
@@ -451,34 +472,43 @@ class Crowd:
         # Plain floats, person by person: the same operations as on their 2-vectors.
         speeds = np.hypot(pref[:, 0], pref[:, 1]).tolist()
         rx, ry = robot.tolist()
-        rows = zip(people, near.tolist(), speeds, pref.tolist(), xy.tolist(), strict=True)
-        for k, (p, close, speed, (px, py), (x, y)) in enumerate(rows):
+        rows = zip(
+            people,
+            near.tolist(),
+            speeds,
+            pref.tolist(),
+            xy.tolist(),
+            new.tolist(),
+            alone.tolist(),
+            strict=True,
+        )
+        t = float(t)
+        for p, close, speed, (px, py), (x, y), (ax, ay), (bx, by) in rows:
             if not close or speed < 0.3:
                 p.deflection = 0.0
                 continue
             nx, ny = -py / speed, px / speed
             # Signed away from the robot: a push toward it is no avoidance of it.
             away = -1.0 if (rx - x) * nx + (ry - y) * ny > 0 else 1.0
-            (ax, ay), (bx, by) = new[k].tolist(), alone[k].tolist()
             p.deflection += away * ((ax - bx) * nx + (ay - by) * ny) * dt
             rec = p.mind.record
             shown = max(0.0, p.deflection)
             rec.giver_deflection_m = max(rec.giver_deflection_m, shown)
-            rec.deflection_trace.append((float(t), shown))
+            rec.deflection_trace.append((t, shown))
 
     def _log_behaviour(
         self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read)."""
-        for p, intent, v in zip(people, intents, vel, strict=True):
+        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
-            if mode is Mode.WALK and p.partner is not None and p.partner in self._people:
-                copied = self._people[p.partner].mind.intent
-                mode, side = copied.mode, copied.side
-                following = mode is not Mode.WALK
             if mode is Mode.WALK:
-                continue
+                leader = None if p.partner is None else self._leader(p)
+                if leader is None:  # walking on, nobody to copy
+                    continue
+                mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
+            v = vel[k]
             p.mind.record.behaviour_trace.append(
                 BehaviourStep(
                     float(t),
@@ -508,15 +538,21 @@ class Crowd:
         dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-9)
         pref = to_goal / dist[:, None] * roster.free_speed[:, None]
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
-            if intent.mode is not Mode.WALK or p.partner is not None:
+            # A walker who follows no partner walks straight to the goal: its row already is
+            # `_preferred`'s u * v0 (the same floats).
+            if intent.mode is not Mode.WALK or (
+                p.partner is not None and self._leader(p) is not None
+            ):
                 pref[k] = self._preferred(p, intent, giver)
         return pref
 
     def _preferred(self, p: _Person, intent: Intent, giver: GiverAppearance | None) -> np.ndarray:
+        mode = intent.mode
+        if mode is Mode.DETOUR and giver is not None:
+            return self._detour(p, intent.side, giver)
         v0 = p.traits.free_speed
         to_goal = p.goal - p.xy
         u = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
-        mode = intent.mode
         if mode is Mode.WALK:
             follow = self._follow(p)
             return follow if follow is not None else u * v0
@@ -524,20 +560,8 @@ class Crowd:
             return np.zeros(2)
         if giver is None:
             return u * v0
-        n = np.array([-u[1], u[0]])
         if mode is Mode.OBSERVE:
             return np.zeros(2)
-        if mode is Mode.DETOUR:
-            clearance = (
-                giver.radius
-                + self.params.obstruction.personal_space.value
-                + self.params.obstruction.detour_margin.value
-            )
-            w = giver.position - intent.side * n * clearance
-            if float(np.dot(w - p.xy, u)) < 0.3:
-                w = w + u * 1.0
-            d = w - p.xy
-            return d / max(float(np.hypot(*d)), 1e-9) * v0
         flyer = giver.flyer_position[:2]
         if mode is Mode.REACH_WALK:
             h = heading_of(p.vel, p.yaw)
@@ -564,13 +588,42 @@ class Crowd:
         speed = min(v0, math.sqrt(2 * self.params.effort.deceleration.value * dist), dist / self.dt)
         return d / dist * speed
 
+    def _detour(self, p: _Person, side: float, giver: GiverAppearance) -> np.ndarray:
+        """DETOUR's preferred velocity: at the free speed toward a point beside the giver, off
+        the line to the goal on the side away from it (`side` +1: the giver on my left), and
+        1 m further along once that point is less than 0.3 m ahead. Plain floats, coordinate by
+        coordinate, in the same operations as on the 2-vectors (the lengths by np.hypot and the
+        one dot product by np.dot, as there), since a detour is walked over many steps."""
+        (x, y), (gx, gy) = p.xy.tolist(), p.goal.tolist()
+        tx, ty = gx - x, gy - y
+        length = max(float(np.hypot(tx, ty)), 1e-9)
+        ux, uy = tx / length, ty / length
+        nx, ny = -uy, ux  # to the left of the way to the goal
+        obstruction = self.params.obstruction
+        clearance = (
+            giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
+        )
+        cx, cy = giver.position.tolist()
+        wx, wy = cx - side * nx * clearance, cy - side * ny * clearance
+        if float(np.dot(np.array([wx - x, wy - y]), np.array([ux, uy]))) < 0.3:
+            wx, wy = wx + ux * 1.0, wy + uy * 1.0
+        dx, dy = wx - x, wy - y
+        d = max(float(np.hypot(dx, dy)), 1e-9)
+        v0 = p.traits.free_speed
+        return np.array([dx / d * v0, dy / d * v0])
+
+    def _leader(self, p: _Person) -> _Person | None:
+        """The partner `p` copies now (`_follow`): in the hall and not walking on."""
+        if p.partner is None:
+            return None
+        q = self._people.get(p.partner)
+        return None if q is None or q.mind.intent.mode is Mode.WALK else q
+
     def _follow(self, p: _Person) -> np.ndarray | None:
         """A partner keeps abreast of the other when the other stops, detours or turns back,
         copying its motion with a lag."""
-        if p.partner is None or p.partner not in self._people:
-            return None
-        q = self._people[p.partner]
-        if q.mind.intent.mode is Mode.WALK:
+        q = self._leader(p)
+        if q is None:
             return None
         lag = round(self.params.pair.lag.value / self.dt)
         hist = q.vel_history
@@ -590,28 +643,32 @@ class Crowd:
         """Everyone in the hall at the last `step` (or as placed since), built once per change."""
         if self._state is None:
             people = list(self._people.values())
-            n = len(people)
-            roster = self._roster_arrays(people)
-            stepped = self._t_step is not None
-            self._state = CrowdState(
-                t=self._t_step if stepped else 0.0,  # type: ignore[arg-type]
-                horizon=self.dt if stepped else 0.0,
-                ids=roster.ids,
-                xy=np.array([p.xy for p in people], dtype=float).reshape(n, 2),
-                vel=np.array([p.vel for p in people], dtype=float).reshape(n, 2),
-                yaw=np.array([p.yaw for p in people], dtype=float),
-                heights=roster.heights,
-                shoulder_half=roster.shoulder_half,
-                shoulder_height=roster.shoulder_height,
-                arm_length=roster.arm_length,
-                wrist_height=roster.wrist_height,
-                reaching=np.array(
-                    [p.mind.intent.reach and not p.mind.holding for p in people], dtype=bool
-                ),
-                hand_speed=self.params.hand.speed.value,
-                reach_onset_s=self.params.hand.reach_onset.value,
-            )
+            self._state = self._state_of(people, self._positions(people), self._velocities(people))
         return self._state
+
+    def _state_of(self, people: list[_Person], xy: np.ndarray, vel: np.ndarray) -> CrowdState:
+        """The state of `people` at `xy` (n, 2) moving at `vel` (n, 2): the state takes those
+        arrays over (read-only from then on)."""
+        roster = self._roster_arrays(people)
+        stepped = self._t_step is not None
+        return CrowdState(
+            t=self._t_step if stepped else 0.0,  # type: ignore[arg-type]
+            horizon=self.dt if stepped else 0.0,
+            ids=roster.ids,
+            xy=xy,
+            vel=vel,
+            yaw=np.array([p.yaw for p in people], dtype=float),
+            heights=roster.heights,
+            shoulder_half=roster.shoulder_half,
+            shoulder_height=roster.shoulder_height,
+            arm_length=roster.arm_length,
+            wrist_height=roster.wrist_height,
+            reaching=np.array(
+                [p.mind.intent.reach and not p.mind.holding for p in people], dtype=bool
+            ),
+            hand_speed=self.params.hand.speed.value,
+            reach_onset_s=self.params.hand.reach_onset.value,
+        )
 
     def ground_truth(
         self, t: float | None = None
