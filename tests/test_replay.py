@@ -21,9 +21,10 @@ from handing_sim.core.errors import UserError
 from handing_sim.sim import scenario
 from handing_sim.sim.trial import run_trial
 
-# Trial 1 of seed 3 in the field experiment: the proposed robot hands the flyer over and the
-# frontal one does not (measured; the tests below read the outcome from each record).
-TRIAL, SEED = 1, 3
+# Trial 8 of seed 3 in the field experiment: the proposed robot hands the flyer over and the
+# frontal one does not (measured with the drawn warm-up; the tests below read the outcome from
+# each record).
+TRIAL, SEED = 8, 3
 
 
 @pytest.fixture(scope="module")

@@ -182,15 +182,15 @@ def test_the_handover_rule_over_a_few_hands_equals_the_rule_over_all(
 _HANDS_WORLD = World(n_pedestrians=4)
 
 
-@pytest.mark.parametrize(("condition", "trial"), [("proposed", 5), ("frontal", 6)])
+@pytest.mark.parametrize(("condition", "trial"), [("proposed", 0), ("frontal", 0)])
 def test_a_trial_with_every_shortcut_is_the_trial_with_none(
     monkeypatch: pytest.MonkeyPatch, condition: str, trial: int
 ) -> None:
     """A trial with the stepper's shortcuts equals, bit for bit, the same trial with everyone
     moved and watched at every physics step, one mj_step call per step and the handover rule
-    over every hand. Trial 5 of the proposed condition (master seed 11) has a robot contact,
-    trial 6 of the frontal one a handover: both happen during the steps that the shortcuts run
-    person by person."""
+    over every hand. Trial 0 of the proposed condition (master seed 11) has robot contacts,
+    trial 0 of the frontal one a handover (measured with the drawn warm-up): both happen during
+    the steps that the shortcuts run person by person."""
     loaded = scenario.load()
     fast, fast_arrays = run_trial(loaded.scenario, condition, trial, 11)
     monkeypatch.setattr(Stepper, "shortcuts", False)
