@@ -4,11 +4,13 @@ the trial (benchmarks/trial.py gave 3.12x and 3.42x in two runs of the same vers
 project's shared 2-core machine), CPU time much less. Run it for each version alternately
 and compare the minima.
 
-    python benchmarks/trial_cpu.py [--trials 6] [--parts]
+    python benchmarks/trial_cpu.py [--trials 6] [--parts] [--shared]
 
 `--trials` k runs trials 0..k-1 of both conditions (after one trial to warm the caches), on one
 world, as benchmarks/trial.py does. `--parts` also times the stepper's per-step parts (each
-wrapper costs about 1 us a call, so the total grows a little). The last line is always
+wrapper costs about 1 us a call, so the total grows a little). `--shared` lets the two
+conditions of a trial share its warm-up and pick-up (trial.PrefixCache), as an experiment runs
+them; compare it with a run without it. The last line is always
 `trial cpu cost: X.XXx own physics` (CPU seconds of the trials over those of their mj_step)."""
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import mujoco
 from handing_sim.sim import scenario
 from handing_sim.sim import trial as trial_module
 from handing_sim.sim.stepper import PedestrianBodies, Stepper
-from handing_sim.sim.trial import run_trial
+from handing_sim.sim.trial import PrefixCache, run_trial
 from handing_sim.sim.world import World
 
 _PARTS = {
@@ -38,6 +40,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=6)
     parser.add_argument("--parts", action="store_true")
+    parser.add_argument("--shared", action="store_true")
     args = parser.parse_args()
     seconds: dict[str, float] = {}
 
@@ -62,10 +65,11 @@ def main() -> None:
         for name, (owner, attr) in _PARTS.items():
             setattr(owner, attr, wrap(name, originals[name]))
     try:
+        prefixes = PrefixCache() if args.shared else None
         t0 = time.process_time()
         for k in range(args.trials):
             for condition in ("proposed", "frontal"):
-                run_trial(loaded.scenario, condition, k, 1, world=world)
+                run_trial(loaded.scenario, condition, k, 1, world=world, prefixes=prefixes)
         cpu = time.process_time() - t0
     finally:
         mujoco.mj_step, trial_module.giver_appearance = mj_step, appearance
