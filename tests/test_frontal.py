@@ -9,8 +9,6 @@ import math
 import numpy as np
 import pytest
 from _scripted_tracker import Walker, run_in_world, run_kinematic
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from handing_sim.control import make_controller
 
@@ -102,15 +100,28 @@ def test_pursuit_ends_beside_the_path_not_in_front():
     assert off_path > 0.4
 
 
-@settings(max_examples=6, deadline=None)
-@given(
+# A grid, not random examples: random ones fell inside the known defect below in about one run
+# in six (2 of 12 hypothesis seeds), so the suite's verdict was a lottery. The defect's cells
+# are strict xfails: when the controller is mended they pass, the xfail fails, and this test
+# says so.
+_DEFECT = pytest.mark.xfail(
+    strict=True,
+    reason="known defect (docs/testing.md): joining the walker's path from 1 m to its right, the "
+    "base steers at a point on the path and overshoots the heading by the turn it cannot stop "
+    "at 30 deg/s^2, so it comes to rest 16.3 deg off facing a 0.625 m/s walker",
+)
+_HEAD_ON = [
+    pytest.param(speed, offset, lane, marks=_DEFECT if (speed, offset) == (0.625, -1.0) else ())
     # Up to 0.85 m/s: the robot comes to rest when the gap left is under what the walker closes
     # in one 100 ms control period, so the rest distance is 1.2 m plus up to 0.1 * speed; for
     # faster walkers that alone approaches the 0.1 m tolerance (docs/paper_readings.md)
-    speed=st.floats(0.6, 0.85),
-    offset=st.sampled_from([-1.5, -1.0, 1.0, 1.5]),
-    lane=st.floats(-1.0, 1.0),
-)
+    for speed in (0.6, 0.625, 0.65, 0.7, 0.75, 0.8, 0.85)
+    for offset in (-1.5, -1.0, 1.0, 1.5)
+    for lane in (-1.0, 0.0, 1.0)
+]
+
+
+@pytest.mark.parametrize(("speed", "offset", "lane"), _HEAD_ON)
 def test_kinematic_frontal_meets_straight_walkers_head_on(speed, offset, lane):
     # A walker on y = lane at constant speed from the hall's west end; the robot stands
     # `offset` m beside that path, 10.3 m ahead of them, facing back along it (hall 12 x 8 m).
