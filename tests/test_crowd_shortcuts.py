@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _give_way_check import assert_give_way_pairs_are_the_arrays
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -126,25 +127,7 @@ def test_numpy_sums_the_middle_axis_in_index_order(seed: int, n: int) -> None:
 )
 def test_give_way_pairs_are_the_arrays_for_larger_crowds(seed: int, n: int, spread: float) -> None:
     """tests/test_vectorised.py's check below 8 walkers, for 8 to 32 (`SMALL` may be any)."""
-    import math
-
-    from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_pairs
-
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(-spread, spread, (n, 2))
-    vel = rng.normal(0.0, 1.0, (n, 2)) * rng.choice([0.0, 1.0], (n, 1), p=[0.15, 0.85])
-    pref = vel + rng.normal(0.0, 0.3, (n, 2))
-    speed = np.hypot(pref[:, 0], pref[:, 1])
-    heading = pref / np.maximum(speed, 1e-9)[:, None]
-    excluded = np.zeros((n, n), dtype=bool)
-    if rng.random() < 0.5:
-        excluded[0, 1] = excluded[1, 0] = True
-    params = PedestrianParams().anticipation
-    args = (xy, vel, pref, heading, excluded, math.radians(100.0), params)
-    got, expected = _give_way_pairs(*args), _give_way_arrays(*args)
-    assert (got is None) == (expected is None)
-    if got is not None:
-        assert np.array_equal(got, expected)
+    assert_give_way_pairs_are_the_arrays(seed, n, spread)
 
 
 def _detour_on_vectors(p, side: float, giver: GiverAppearance, params: PedestrianParams):  # type: ignore[no-untyped-def]

@@ -504,7 +504,7 @@ class Crowd:
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK:
-                leader = None if p.partner is None else self._leader(p)
+                leader = self._leader(p)
                 if leader is None:  # walking on, nobody to copy
                     continue
                 mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
@@ -540,9 +540,7 @@ class Crowd:
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             # A walker who follows no partner walks straight to the goal: its row already is
             # `_preferred`'s u * v0 (the same floats).
-            if intent.mode is not Mode.WALK or (
-                p.partner is not None and self._leader(p) is not None
-            ):
+            if intent.mode is not Mode.WALK or self._leader(p) is not None:
                 pref[k] = self._preferred(p, intent, giver)
         return pref
 
