@@ -389,6 +389,19 @@ class PedestrianBodies:
         reach = np.maximum(body_radius, st.shoulder_half + hand_slack)
         return gap <= radius + reach
 
+    def rest_hands_beyond(
+        self, rows: np.ndarray, centre: np.ndarray, radius: float, horizon: float
+    ) -> bool:
+        """Whether the rest points of the hands of `rows` stay farther than `radius` from the
+        floor point `centre` for `horizon` s, their bodies walking in any direction."""
+        pk = self._pack
+        assert pk is not None
+        st = pk.state
+        vel, hand = st.vel[rows], st.xy[rows] + pk.rest[rows]
+        travel = np.hypot(vel[:, 0], vel[:, 1]) * horizon
+        gap = np.hypot(hand[:, 0] - centre[0], hand[:, 1] - centre[1]) - travel
+        return bool((gap > radius).all())
+
     def hands_in_motion(self) -> np.ndarray:
         """Mask over the state's rows: hands that reach (flyer in the clip) or are on their way
         back to rest."""
@@ -438,6 +451,30 @@ class PedestrianBodies:
         since = pk.state.since
         sub.times, sub.next = tuple(times), 0
         sub.table = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
+
+    def scripted(
+        self, times: tuple[float, ...], rows: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """What `sync(ts, rows)` at each of `times` would write, when none of it depends on the
+        physics: nobody enters or leaves, and no hand of `rows` reaches or is on its way back
+        (each then hangs at its rest point, a function of time alone; a handover, which would
+        set hands off, is the caller's to rule out). (mocap ids, positions (len(times), 2m, 3),
+        orientations (2m, 4)), for `World.advance_scripted`, and the bodies' bookkeeping left
+        as those syncs leave it; None (and nothing changed) otherwise."""
+        pk = self._pack
+        if self._leaving or self._entering or pk is None or not times or not len(rows):
+            return None
+        in_clip = self.world.flyer_holder() is None
+        at_rest, reach = pk.at_rest, pk.reaching
+        if any((in_clip and reach[k]) or not at_rest[k] for k in rows.tolist()):
+            return None
+        sub = self._subset(pk, rows)
+        since = pk.state.since
+        points = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
+        pk.hands[sub.sel] = points[-1, len(sub.index) :]
+        self._t_hand = float(times[-1])
+        sub.placed = True
+        return sub.ids, points, sub.quats
 
     def sync(self, t: float, rows: np.ndarray | None = None) -> None:
         """Move the bodies to time `t`: everyone, or only `rows` of the state (the others stay
@@ -577,6 +614,9 @@ class Stepper:
         self.n_sub = int(n_sub)
         self.bodies = PedestrianBodies(world)
         self.reach = robot_reach_bound(world)
+        # watched_rows' last bound (centre, radius m): nothing of the robot leaves it within the
+        # control step.
+        self._bound: tuple[np.ndarray, float] = (np.zeros(2), 0.0)
 
     def reset(self, robot_pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
         """The world at its keyframe with the robot at `robot_pose`, the actuators at rest, the
@@ -645,6 +685,7 @@ class Stepper:
         horizon = self.n_sub * world.dt
         radius = self.reach + speed * horizon + 0.5 * ROBOT_ACCEL_BOUND * horizon**2 + CONTACT_SLACK
         centre = np.asarray(world.robot_pose(), dtype=float)[:2]
+        self._bound = (centre, radius)
         body_radius, hand_slack = world.pedestrian_radius, self.monitor.radius_m
         n = len(bodies)
         if bodies.leaving_within(centre, radius, body_radius, hand_slack):
@@ -653,6 +694,28 @@ class Stepper:
             return np.empty(0, dtype=int)
         near = bodies.within_bound(centre, radius, body_radius, hand_slack, horizon)
         return np.flatnonzero(near | bodies.hands_in_motion())
+
+    def _no_handover(self, rows: np.ndarray) -> bool:
+        """Whether no hand of `rows` can come within the handover radius of the flyer site in
+        the next control step, if those hands hang at rest: the flyer is not in the clip, or
+        each hand's rest point stays beyond the bound `watched_rows` drew around the robot
+        (within it lie the robot's reach and its motion) by more than the radius."""
+        if self.world.flyer_holder() is not None:
+            return True
+        centre, radius = self._bound
+        horizon = self.n_sub * self.world.dt
+        return self.bodies.rest_hands_beyond(rows, centre, radius + self.monitor.radius_m, horizon)
+
+    def _run_scripted(self, plan: np.ndarray, times: tuple[float, ...], rows: np.ndarray) -> bool:
+        """The control step's physics steps in one call, the rows moved between them as
+        `sync` moves them (`PedestrianBodies.scripted`), if those moves do not depend on the
+        physics; False (nothing run) otherwise."""
+        writes = self.bodies.scripted(times[:-1], rows)
+        if writes is None:
+            return False
+        ids, points, quat = writes
+        self.world.advance_scripted(self.actuators.plan_ids, plan, ids, points, quat)
+        return True
 
     def _handover_near(self, t: float, slots: list[int] | None) -> int | None:
         """The handover rule at `t`, measuring only the hands of `slots` (None: every hand, the
@@ -695,6 +758,13 @@ class Stepper:
             # Nobody could touch the robot or reach the flyer: MuJoCo runs alone, everyone is
             # placed once at the end (a straight walk nothing touched), no hand meets the flyer.
             self.run_plan(plan)
+            world.check()
+            bodies.sync(times[-1])
+            self.monitor.reset()
+        elif rows is not None and self._no_handover(rows) and self._run_scripted(plan, times, rows):
+            # The rows' bodies walk straight and their hands hang at rest, where none can take
+            # the flyer: every physics step's writes are known before the first, and MuJoCo
+            # runs the steps with them in one call.
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()

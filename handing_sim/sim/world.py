@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 from handing_sim.core.errors import PhysicsError, UserError
@@ -43,6 +44,11 @@ FLYER_OFFSET = np.array([0.0, 0.0, -(_FLYER_HALF_LENGTH - 0.01)])
 FLYER_ROT = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # columns: box axes
 FLYER_QUAT = np.zeros(4)
 mujoco.mju_mat2Quat(FLYER_QUAT, FLYER_ROT.ravel())
+
+# What `advance_scripted` hands MuJoCo's rollout for every step: all of mjData's user inputs
+# (ctrl, applied forces, equality switches, mocap poses, userdata), so that it clears none.
+_USER = int(mujoco.mjtState.mjSTATE_USER)
+_FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 _WARNING_NAMES = {
     int(v): name for name, v in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
@@ -133,6 +139,15 @@ class World:
         self._mocap_quat, self._site_xmat = self.data.mocap_quat, self.data.site_xmat
         self._ctrl = self.data.ctrl
         self._warn_seen = b""  # the warning counts last accepted; set by reset
+        # advance_scripted's buffers: one user-input vector per step (mj_getState's layout:
+        # ctrl first, then the lower state bits in order), and the rollout runner (made on
+        # first use: it holds no state between calls).
+        self._user_size = mujoco.mj_stateSize(m, _USER)
+        mocap_pos = int(mujoco.mjtState.mjSTATE_MOCAP_POS)
+        self._user_mocap_pos = mujoco.mj_stateSize(m, _USER & (mocap_pos - 1))
+        self._user_mocap_quat = self._user_mocap_pos + 3 * m.nmocap
+        self._state0 = np.empty((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
+        self._rollout: mujoco.rollout.Rollout | None = None
         self._ped_height = np.full(self.n_pedestrians, PED_DEFAULT_HEIGHT)
         self._ped_active = np.zeros(self.n_pedestrians, dtype=bool)
         # Which geoms belong to the robot (its subtree), and which slot owns a pedestrian geom.
@@ -240,6 +255,50 @@ class World:
     def advance(self, n: int = 1) -> None:
         """`n` physics steps with the setpoints as they are, no checks (see `check`)."""
         mujoco.mj_step(self.model, self.data, n)
+
+    def advance_scripted(
+        self,
+        ctrl_ids: np.ndarray,
+        ctrl_rows: np.ndarray,
+        mocap_ids: np.ndarray,
+        points: np.ndarray,
+        quat: np.ndarray,
+    ) -> None:
+        """`len(ctrl_rows)` physics steps, no checks, in one call into MuJoCo: the same floats
+        as, for each step k, `write_ctrl(ctrl_ids, ctrl_rows[k])`, `advance(1)` and then (but
+        after the last) `place_pedestrian_points(mocap_ids, points[k], quat)`, with mjData
+        left as they leave it (tests/test_scripted_steps.py). MuJoCo's rollout sets each step's
+        inputs and steps, without Python between the steps; it stops after a step that warns,
+        as `check_warnings` would have raised there."""
+        m, d, n = self.model, self.data, len(ctrl_rows)
+        if n == 0:
+            return
+        if self._rollout is None:
+            self._rollout = mujoco.rollout.Rollout(nthread=0)  # on the calling thread
+        control = np.empty((1, n, self._user_size))
+        rows = control[0]
+        mujoco.mj_getState(m, d, rows[0], _USER)  # everything as it is now ...
+        rows[1:] = rows[0]
+        rows[:, ctrl_ids] = ctrl_rows  # ... but the setpoints of each step
+        # ... and the pedestrians' poses from the second step on (views into `control`).
+        nm, pos0, quat0 = m.nmocap, self._user_mocap_pos, self._user_mocap_quat
+        rows[1:, pos0 : pos0 + 3 * nm].reshape(n - 1, nm, 3)[:, mocap_ids] = points
+        rows[1:, quat0 : quat0 + 4 * nm].reshape(n - 1, nm, 4)[:, mocap_ids] = quat
+        state0 = self._state0
+        mujoco.mj_getState(m, d, state0[0], _FULLPHYSICS)
+        # The rollout restarts the warning counts from zero: add back those already accepted.
+        seen = self._warn_count.copy()
+        self._rollout.rollout(
+            [m],
+            [d],
+            state0,
+            control,
+            control_spec=_USER,
+            skip_checks=True,
+            nstep=n,
+            initial_warmstart=d.qacc_warmstart.reshape(1, -1).copy(),
+        )
+        self._warn_count += seen
 
     def step(self, n: int = 1, flyer: bool = True) -> None:
         """`n` physics steps with the setpoints as they are, then `check`; `flyer`: move the
