@@ -61,11 +61,28 @@ def build_model(geometry: Geometry, n_pedestrians: int, scene_path: Path) -> muj
     spec = _load_spec(scene_path)
     _add_walls(spec, geometry)
     _add_pedestrians(spec, int(n_pedestrians))
+    _add_flyer_site_sensor(spec)
     _fit_top_down_camera(spec, geometry)
     try:
         return spec.compile()
     except Exception as exc:  # MuJoCo raises ValueError with a multi-line message
         raise AssetError(f"{scene_path}: does not compile: {one_line(exc)}") from None
+
+
+FLYER_SITE_SENSOR = "r_clip_pos"
+
+
+def _add_flyer_site_sensor(spec: mujoco.MjSpec) -> None:
+    """The clip's flyer site position at every physics step, where the handover rule measures:
+    World.advance_scripted reads it after steps run without Python between them. A position
+    sensor reads the site's position as the step's kinematics leave it and feeds nothing back
+    into the physics."""
+    spec.add_sensor(
+        name=FLYER_SITE_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="r_clip",
+    )
 
 
 def park(k: int) -> list[float]:

@@ -389,19 +389,6 @@ class PedestrianBodies:
         reach = np.maximum(body_radius, st.shoulder_half + hand_slack)
         return gap <= radius + reach
 
-    def rest_hands_beyond(
-        self, rows: np.ndarray, centre: np.ndarray, radius: float, horizon: float
-    ) -> bool:
-        """Whether the rest points of the hands of `rows` stay farther than `radius` from the
-        floor point `centre` for `horizon` s, their bodies walking in any direction."""
-        pk = self._pack
-        assert pk is not None
-        st = pk.state
-        vel, hand = st.vel[rows], st.xy[rows] + pk.rest[rows]
-        travel = np.hypot(vel[:, 0], vel[:, 1]) * horizon
-        gap = np.hypot(hand[:, 0] - centre[0], hand[:, 1] - centre[1]) - travel
-        return bool((gap > radius).all())
-
     def hands_in_motion(self) -> np.ndarray:
         """Mask over the state's rows: hands that reach (flyer in the clip) or are on their way
         back to rest."""
@@ -457,10 +444,11 @@ class PedestrianBodies:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """What `sync(ts, rows)` at each of `times` would write, when none of it depends on the
         physics: nobody enters or leaves, and no hand of `rows` reaches or is on its way back
-        (each then hangs at its rest point, a function of time alone; a handover, which would
-        set hands off, is the caller's to rule out). (mocap ids, positions (len(times), 2m, 3),
-        orientations (2m, 4)), for `World.advance_scripted`, and the bodies' bookkeeping left
-        as those syncs leave it; None (and nothing changed) otherwise."""
+        (each then hangs at its rest point, a function of time alone, until a handover sets
+        hands off: the caller's to rule out). (mocap ids, positions (len(times), 2m, 3),
+        orientations (2m, 4)), for `World.advance_scripted`; None otherwise. Changes nothing:
+        what those syncs would leave behind (the rows' hands, `_t_hand`) a sync of everyone
+        at the last time overwrites (no hand being in motion, `_t_hand` is not read)."""
         pk = self._pack
         if self._leaving or self._entering or pk is None or not times or not len(rows):
             return None
@@ -471,9 +459,6 @@ class PedestrianBodies:
         sub = self._subset(pk, rows)
         since = pk.state.since
         points = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
-        pk.hands[sub.sel] = points[-1, len(sub.index) :]
-        self._t_hand = float(times[-1])
-        sub.placed = True
         return sub.ids, points, sub.quats
 
     def sync(self, t: float, rows: np.ndarray | None = None) -> None:
@@ -600,6 +585,9 @@ class Stepper:
     robot's (default limits); without `monitor`, the default handover rule."""
 
     shortcuts = True  # False: only the plain computations (tests/test_stepping.py)
+    # m: a hand this much beyond the handover radius of the flyer site after every step of a
+    # control step run in one call took no flyer (the test's own rounding stays out of it)
+    flyer_margin = 1e-3
 
     def __init__(
         self,
@@ -614,9 +602,6 @@ class Stepper:
         self.n_sub = int(n_sub)
         self.bodies = PedestrianBodies(world)
         self.reach = robot_reach_bound(world)
-        # watched_rows' last bound (centre, radius m): nothing of the robot leaves it within the
-        # control step.
-        self._bound: tuple[np.ndarray, float] = (np.zeros(2), 0.0)
 
     def reset(self, robot_pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
         """The world at its keyframe with the robot at `robot_pose`, the actuators at rest, the
@@ -685,7 +670,6 @@ class Stepper:
         horizon = self.n_sub * world.dt
         radius = self.reach + speed * horizon + 0.5 * ROBOT_ACCEL_BOUND * horizon**2 + CONTACT_SLACK
         centre = np.asarray(world.robot_pose(), dtype=float)[:2]
-        self._bound = (centre, radius)
         body_radius, hand_slack = world.pedestrian_radius, self.monitor.radius_m
         n = len(bodies)
         if bodies.leaving_within(centre, radius, body_radius, hand_slack):
@@ -695,27 +679,33 @@ class Stepper:
         near = bodies.within_bound(centre, radius, body_radius, hand_slack, horizon)
         return np.flatnonzero(near | bodies.hands_in_motion())
 
-    def _no_handover(self, rows: np.ndarray) -> bool:
-        """Whether no hand of `rows` can come within the handover radius of the flyer site in
-        the next control step, if those hands hang at rest: the flyer is not in the clip, or
-        each hand's rest point stays beyond the bound `watched_rows` drew around the robot
-        (within it lie the robot's reach and its motion) by more than the radius."""
-        if self.world.flyer_holder() is not None:
-            return True
-        centre, radius = self._bound
-        horizon = self.n_sub * self.world.dt
-        return self.bodies.rest_hands_beyond(rows, centre, radius + self.monitor.radius_m, horizon)
-
     def _run_scripted(self, plan: np.ndarray, times: tuple[float, ...], rows: np.ndarray) -> bool:
-        """The control step's physics steps in one call, the rows moved between them as
-        `sync` moves them (`PedestrianBodies.scripted`), if those moves do not depend on the
-        physics; False (nothing run) otherwise."""
-        writes = self.bodies.scripted(times[:-1], rows)
+        """The control step's physics steps in one call into MuJoCo, the rows moved between
+        them as the per-step path's syncs move them, if those moves do not depend on the
+        physics (`PedestrianBodies.scripted`) and, the flyer being in the clip, no hand of the
+        rows comes near the flyer site after any step (the handover rule would then have
+        found nobody's hand inside at every step: `monitor.reset` leaves its state). Else the
+        world returns to where it was and False says so: the per-step path runs instead."""
+        world, n = self.world, len(times)
+        writes = self.bodies.scripted(times, rows)
         if writes is None:
             return False
         ids, points, quat = writes
-        self.world.advance_scripted(self.actuators.plan_ids, plan, ids, points, quat)
-        return True
+        in_clip = world.flyer_holder() is None
+        saved = world.integration_state() if in_clip else None
+        sites = world.advance_scripted(
+            self.actuators.plan_ids, plan, ids, points[: n - 1], quat, flyer_sites=in_clip
+        )
+        if saved is None or sites is None:
+            return True
+        # After step k the rule measures the rows' hands as synced at times[k] (the last
+        # step's by the sync of everyone, the same floats) against the site.
+        hands = points[:, len(rows) :]
+        gap = hands - sites[:, None, :]
+        if np.sqrt((gap * gap).sum(axis=2)).min() > self.monitor.radius_m + self.flyer_margin:
+            return True
+        world.set_integration_state(saved)
+        return False
 
     def _handover_near(self, t: float, slots: list[int] | None) -> int | None:
         """The handover rule at `t`, measuring only the hands of `slots` (None: every hand, the
@@ -761,10 +751,9 @@ class Stepper:
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()
-        elif rows is not None and self._no_handover(rows) and self._run_scripted(plan, times, rows):
-            # The rows' bodies walk straight and their hands hang at rest, where none can take
-            # the flyer: every physics step's writes are known before the first, and MuJoCo
-            # runs the steps with them in one call.
+        elif rows is not None and self._run_scripted(plan, times, rows):
+            # The rows' bodies walked straight and their hands hung at rest, none at the flyer:
+            # MuJoCo ran the physics steps with those writes in one call.
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()

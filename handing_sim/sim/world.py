@@ -24,6 +24,7 @@ from handing_sim.core.paths import asset
 from handing_sim.robot.arm import ARM_JOINTS
 from handing_sim.sim.scene import (
     CORRIDOR_GEOMETRY,
+    FLYER_SITE_SENSOR,
     PED_DEFAULT_HEIGHT,
     PED_HEAD_RADIUS,
     PED_HEIGHT_RANGE,
@@ -49,6 +50,7 @@ mujoco.mju_mat2Quat(FLYER_QUAT, FLYER_ROT.ravel())
 # (ctrl, applied forces, equality switches, mocap poses, userdata), so that it clears none.
 _USER = int(mujoco.mjtState.mjSTATE_USER)
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 _WARNING_NAMES = {
     int(v): name for name, v in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
@@ -148,6 +150,8 @@ class World:
         self._user_mocap_quat = self._user_mocap_pos + 3 * m.nmocap
         self._state0 = np.empty((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
         self._rollout: mujoco.rollout.Rollout | None = None
+        self._clip_sensor = int(m.sensor_adr[m.sensor(FLYER_SITE_SENSOR).id])
+        self._integration_size = mujoco.mj_stateSize(m, _INTEGRATION)
         self._ped_height = np.full(self.n_pedestrians, PED_DEFAULT_HEIGHT)
         self._ped_active = np.zeros(self.n_pedestrians, dtype=bool)
         # Which geoms belong to the robot (its subtree), and which slot owns a pedestrian geom.
@@ -263,16 +267,18 @@ class World:
         mocap_ids: np.ndarray,
         points: np.ndarray,
         quat: np.ndarray,
-    ) -> None:
+        flyer_sites: bool = False,
+    ) -> np.ndarray | None:
         """`len(ctrl_rows)` physics steps, no checks, in one call into MuJoCo: the same floats
         as, for each step k, `write_ctrl(ctrl_ids, ctrl_rows[k])`, `advance(1)` and then (but
         after the last) `place_pedestrian_points(mocap_ids, points[k], quat)`, with mjData
-        left as they leave it (tests/test_scripted_steps.py). MuJoCo's rollout sets each step's
+        left as they leave it (tests/test_scripted_steps.py). With `flyer_sites`, returns
+        `hand_position()` as it was after each step (n, 3). MuJoCo's rollout sets each step's
         inputs and steps, without Python between the steps; it stops after a step that warns,
         as `check_warnings` would have raised there."""
         m, d, n = self.model, self.data, len(ctrl_rows)
         if n == 0:
-            return
+            return np.empty((0, 3)) if flyer_sites else None
         if self._rollout is None:
             self._rollout = mujoco.rollout.Rollout(nthread=0)  # on the calling thread
         control = np.empty((1, n, self._user_size))
@@ -286,6 +292,7 @@ class World:
         rows[1:, quat0 : quat0 + 4 * nm].reshape(n - 1, nm, 4)[:, mocap_ids] = quat
         state0 = self._state0
         mujoco.mj_getState(m, d, state0[0], _FULLPHYSICS)
+        sensors = np.empty((1, n, m.nsensordata)) if flyer_sites else None
         # The rollout restarts the warning counts from zero: add back those already accepted.
         seen = self._warn_count.copy()
         self._rollout.rollout(
@@ -294,11 +301,33 @@ class World:
             state0,
             control,
             control_spec=_USER,
-            skip_checks=True,
+            skip_checks=True,  # the shapes are right by construction
             nstep=n,
             initial_warmstart=d.qacc_warmstart.reshape(1, -1).copy(),
+            sensordata=sensors,
         )
         self._warn_count += seen
+        if sensors is None:
+            return None
+        # The sensor copies site_xpos as each step's kinematics (before its integration) left
+        # it: what hand_position() reads after that step.
+        return sensors[0, :, self._clip_sensor : self._clip_sensor + 3]
+
+    def integration_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the next physics steps start from (MuJoCo's integration state: time, positions,
+        velocities, warm start, every input) and the warning counts: `set_integration_state`
+        returns to it, and stepping on from there is the same, bit for bit."""
+        state = np.empty(self._integration_size)
+        mujoco.mj_getState(self.model, self.data, state, _INTEGRATION)
+        return state, self._warn_count.copy()
+
+    def set_integration_state(self, saved: tuple[np.ndarray, np.ndarray]) -> None:
+        """Return to an `integration_state()` of this world, taken since the last `reset` or
+        `restore` (mjData's derived fields are recomputed at the next step, before anyone
+        reads them)."""
+        state, warnings = saved
+        mujoco.mj_setState(self.model, self.data, state, _INTEGRATION)
+        self._warn_count[:] = warnings
 
     def step(self, n: int = 1, flyer: bool = True) -> None:
         """`n` physics steps with the setpoints as they are, then `check`; `flyer`: move the
