@@ -237,6 +237,18 @@ class _Subset:
 
 
 @dataclass
+class _Script:
+    """The writes of some syncs known beforehand (`PedestrianBodies.scripted`): mocap ids,
+    positions (T, 2m, 3) at each sync's time and orientations (2m, 4); and, if those syncs
+    moved hands, what the bodies were before them (`PedestrianBodies.rewind`)."""
+
+    ids: np.ndarray
+    points: np.ndarray
+    quats: np.ndarray
+    mark: tuple[np.ndarray, list[bool], float] | None
+
+
+@dataclass
 class _BodiesState:
     """What `PedestrianBodies` carries from one control step to the next."""
 
@@ -439,27 +451,48 @@ class PedestrianBodies:
         sub.times, sub.next = tuple(times), 0
         sub.table = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
 
-    def scripted(
-        self, times: tuple[float, ...], rows: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def scripted(self, times: tuple[float, ...], rows: np.ndarray) -> _Script | None:
         """What `sync(ts, rows)` at each of `times` would write, when none of it depends on the
-        physics: nobody enters or leaves, and no hand of `rows` reaches or is on its way back
-        (each then hangs at its rest point, a function of time alone, until a handover sets
-        hands off: the caller's to rule out). (mocap ids, positions (len(times), 2m, 3),
-        orientations (2m, 4)), for `World.advance_scripted`; None otherwise. Changes nothing:
-        what those syncs would leave behind (the rows' hands, `_t_hand`) a sync of everyone
-        at the last time overwrites (no hand being in motion, `_t_hand` is not read)."""
+        physics: nobody enters or leaves, and no hand of `rows` reaches for the flyer in the
+        clip (every hand then either hangs at its rest point, a function of time alone, or
+        is on its way back to it, a function of time and its own path), until a handover
+        sets hands off: the caller's to rule out. The bodies are left as those syncs leave
+        them (`rewind` undoes it); None, and nothing changed, otherwise."""
         pk = self._pack
         if self._leaving or self._entering or pk is None or not times or not len(rows):
             return None
         in_clip = self.world.flyer_holder() is None
-        at_rest, reach = pk.at_rest, pk.reaching
-        if any((in_clip and reach[k]) or not at_rest[k] for k in rows.tolist()):
+        index = rows.tolist()
+        if in_clip and any(pk.reaching[k] for k in index):
             return None
         sub = self._subset(pk, rows)
-        since = pk.state.since
-        points = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
-        return sub.ids, points, sub.quats
+        at_rest = pk.at_rest
+        if all(at_rest[k] for k in index):
+            # Every hand at rest: all the positions at once. What the syncs would leave behind
+            # (the rows' hands, `_t_hand`), a sync of everyone at the next time overwrites
+            # (with no hand in motion, `_t_hand` is not read): nothing to keep.
+            since = pk.state.since
+            points = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
+            return _Script(sub.ids, points, sub.quats, None)
+        mark = (pk.hands.copy(), list(at_rest), self._t_hand)
+        self.prepare(times, rows)
+        points = np.empty((len(times), 2 * len(index), 3))
+        for k, t in enumerate(times):
+            moved = self._move(t, rows)
+            assert moved is not None
+            points[k] = moved[1]
+        sub.placed = True  # the scripted steps write the orientations
+        return _Script(sub.ids, points, sub.quats, mark)
+
+    def rewind(self, script: _Script) -> None:
+        """Undo what `scripted` changed (its steps were not run after all)."""
+        pk, sub = self._pack, self._subset_cache
+        if script.mark is None or pk is None or sub is None:
+            return
+        hands, at_rest, self._t_hand = script.mark
+        pk.hands[:] = hands
+        pk.at_rest[:] = at_rest
+        sub.active, sub.placed, sub.next = None, False, 0
 
     def sync(self, t: float, rows: np.ndarray | None = None) -> None:
         """Move the bodies to time `t`: everyone, or only `rows` of the state (the others stay
@@ -473,11 +506,23 @@ class PedestrianBodies:
             for slot, height in self._entering:
                 world.activate_pedestrian(slot, height)
             self._entering = []
+        moved = self._move(t, rows)
+        if moved is None:
+            return
+        sub, points = moved
+        # The orientations hold for the whole control step: set once per subset.
+        world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
+        sub.placed = True
+
+    def _move(self, t: float, rows: np.ndarray | None) -> tuple[_Subset, np.ndarray] | None:
+        """`sync`'s work but the writes into the world: the subset of `rows` and its positions
+        (2m, 3) at `t`, with the hands in motion moved on (and kept) to `t`."""
+        world = self.world
         dt = max(t - self._t_hand, 0.0)
         self._t_hand = float(t)
         pk = self._pack
         if pk is None or len(pk.state) == 0:
-            return
+            return None
         sub = self._subset(pk, rows)
         points = sub.positions_at(t)
         m = len(sub.index)
@@ -522,9 +567,7 @@ class PedestrianBodies:
                 sub.active = None  # this loop's list stays as it was
             points[m + j] = hand
         pk.hands[sub.sel] = points[m:]
-        # The orientations hold for the whole control step: set once per subset.
-        world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
-        sub.placed = True
+        return sub, points
 
     def _subset(self, pk: _Pack, rows: np.ndarray | None) -> _Subset:
         """The pack's rows `rows` (None: all), kept while the same rows of the same pack are
@@ -681,30 +724,31 @@ class Stepper:
 
     def _run_scripted(self, plan: np.ndarray, times: tuple[float, ...], rows: np.ndarray) -> bool:
         """The control step's physics steps in one call into MuJoCo, the rows moved between
-        them as the per-step path's syncs move them, if those moves do not depend on the
-        physics (`PedestrianBodies.scripted`) and, the flyer being in the clip, no hand of the
-        rows comes near the flyer site after any step (the handover rule would then have
-        found nobody's hand inside at every step: `monitor.reset` leaves its state). Else the
-        world returns to where it was and False says so: the per-step path runs instead."""
-        world, n = self.world, len(times)
-        writes = self.bodies.scripted(times, rows)
-        if writes is None:
+        them as the per-step path's syncs of the rows at all times but the last move them, if
+        those moves do not depend on the physics (`PedestrianBodies.scripted`) and, the flyer
+        being in the clip, no hand of the rows comes near the flyer site after any of those
+        steps (the handover rule would then have found nobody's hand inside at each, which
+        leaves its state as `monitor.reset` does). Else the world and the bodies return to
+        where they were and False says so: the per-step path runs instead."""
+        world, bodies = self.world, self.bodies
+        script = bodies.scripted(times[:-1], rows)
+        if script is None:
             return False
-        ids, points, quat = writes
         in_clip = world.flyer_holder() is None
         saved = world.integration_state() if in_clip else None
         sites = world.advance_scripted(
-            self.actuators.plan_ids, plan, ids, points[: n - 1], quat, flyer_sites=in_clip
+            self.actuators.plan_ids, plan, script.ids, script.points, script.quats, in_clip
         )
         if saved is None or sites is None:
             return True
-        # After step k the rule measures the rows' hands as synced at times[k] (the last
-        # step's by the sync of everyone, the same floats) against the site.
-        hands = points[:, len(rows) :]
-        gap = hands - sites[:, None, :]
+        # After step k the rule measures the rows' hands as synced at times[k] against the
+        # site (the last step's hands come from the sync of everyone, after this).
+        hands = script.points[:, len(rows) :]
+        gap = hands - sites[:-1, None, :]
         if np.sqrt((gap * gap).sum(axis=2)).min() > self.monitor.radius_m + self.flyer_margin:
             return True
         world.set_integration_state(saved)
+        bodies.rewind(script)
         return False
 
     def _handover_near(self, t: float, slots: list[int] | None) -> int | None:
@@ -751,29 +795,37 @@ class Stepper:
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()
-        elif rows is not None and self._run_scripted(plan, times, rows):
-            # The rows' bodies walked straight and their hands hung at rest, none at the flyer:
-            # MuJoCo ran the physics steps with those writes in one call.
-            world.check()
-            bodies.sync(times[-1])
-            self.monitor.reset()
         else:
             # Only the rows' hands can come within the handover radius (watched_rows).
             slots = None if rows is None else bodies.slots_of(rows)
-            # Their positions at every step but the last (which moves everyone), in one go.
-            bodies.prepare(times[:-1], rows)
-            ids = self.actuators.plan_ids
-            # A row equal to the one before leaves ctrl as it is: write only where they change.
-            writes = {0, *(np.flatnonzero((plan[1:] != plan[:-1]).any(axis=1)) + 1).tolist()}
-            for k, ts in enumerate(times):
-                if k in writes:
-                    world.write_ctrl(ids, plan[k])
-                world.advance(1)
+            last = times[-1]
+            if rows is not None and self._run_scripted(plan, times, rows):
+                # The rows' bodies walked straight and their hands hung at rest or went back
+                # to it, none at the flyer: MuJoCo ran the physics steps in one call.
                 world.check_warnings()
-                bodies.sync(ts, rows if k < n - 1 else None)
-                slot = self._handover_near(ts, slots)
-                if slot is not None and handover is None:
-                    handover = (ts, slot)
+                self.monitor.reset()
+            else:
+                # Their positions at every step but the last (which moves everyone), in one go.
+                bodies.prepare(times[:-1], rows)
+                ids = self.actuators.plan_ids
+                # A row equal to the one before leaves ctrl as it is: write only where they
+                # change.
+                writes = {0, *(np.flatnonzero((plan[1:] != plan[:-1]).any(axis=1)) + 1).tolist()}
+                for k, ts in enumerate(times):
+                    if k in writes:
+                        world.write_ctrl(ids, plan[k])
+                    world.advance(1)
+                    world.check_warnings()
+                    if k == n - 1:
+                        break
+                    bodies.sync(ts, rows)
+                    slot = self._handover_near(ts, slots)
+                    if slot is not None and handover is None:
+                        handover = (ts, slot)
+            bodies.sync(last)
+            slot = self._handover_near(last, slots)
+            if slot is not None and handover is None:
+                handover = (last, slot)
             world.check()
         world.place_flyer()
         return StepOutcome(times, handover, frozenset(world.robot_pedestrian_contacts()))
