@@ -5,7 +5,8 @@ trials) in wall seconds with 1 and 2 workers.
     python benchmarks/trial.py [--trials 4] [--skip-experiment] [--warmup drawn|simulated]
 
 Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
-mj_step inside the trial, and everything else (crowd, tracker, controller, recording, coder).
+mj_step inside the trial (with the rollout calls that run some control steps' physics steps),
+and everything else (crowd, tracker, controller, recording, coder).
 Three floors for the robot's simulated time: the trial's own mj_step time, the per-step cost of
 benchmarks/physics.py's 30-pedestrian hall (measured right after each trial, since a shared
 machine's speed drifts by a factor of two within minutes), and mj_step alone on a fresh, empty
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import mujoco.rollout
 
 from handing_sim.pedestrians.crowd import Crowd
 from handing_sim.sim import scenario
@@ -42,6 +44,9 @@ from handing_sim.studies.experiment import run_experiment
 physics_floor = runpy.run_path(str(Path(__file__).with_name("physics.py")))["measure"]
 
 _MJ_STEP = mujoco.mj_step  # unwrapped, for the floor
+# The stepper runs some control steps' physics steps in one rollout call (World.advance_scripted):
+# on the same stopwatch as mj_step (the call is mj_step's loop, with each step's inputs set).
+_ROLLOUT = mujoco.rollout.Rollout.rollout
 
 
 def hall_physics(seconds: float, loaded: scenario.LoadedScenario, dt: float) -> float:
@@ -130,6 +135,7 @@ def main() -> None:
             watch.warming = False
 
     mujoco.mj_step = watch.wrap("mj_step", _MJ_STEP)
+    mujoco.rollout.Rollout.rollout = watch.wrap("mj_step", _ROLLOUT)  # type: ignore[method-assign]
     trial_module.TrialSession.warm_up = watch.wrap("warm-up", warming)
     for name, (owner, attr) in _PARTS.items():
         setattr(owner, attr, watch.wrap(name, originals[name]))
@@ -158,6 +164,7 @@ def main() -> None:
                 )
     finally:
         mujoco.mj_step = _MJ_STEP
+        mujoco.rollout.Rollout.rollout = _ROLLOUT  # type: ignore[method-assign]
         trial_module.TrialSession.warm_up = warm_up
         for name, (owner, attr) in _PARTS.items():
             setattr(owner, attr, originals[name])

@@ -11,7 +11,8 @@ world, as benchmarks/trial.py does. `--parts` also times the stepper's per-step 
 wrapper costs about 1 us a call, so the total grows a little). `--shared` lets the two
 conditions of a trial share its warm-up and pick-up (trial.PrefixCache), as an experiment runs
 them; compare it with a run without it. The last line is always
-`trial cpu cost: X.XXx own physics` (CPU seconds of the trials over those of their mj_step)."""
+`trial cpu cost: X.XXx own physics` (CPU seconds of the trials over those of their mj_step and
+of the rollout calls that run some control steps' physics steps in one go)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from collections.abc import Callable
 from typing import Any
 
 import mujoco
+import mujoco.rollout
 
 from handing_sim.sim import scenario
 from handing_sim.sim import trial as trial_module
@@ -58,6 +60,10 @@ def main() -> None:
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
     run_trial(loaded.scenario, "proposed", 0, 1, world=world)  # caches warm
     mj_step, appearance = mujoco.mj_step, trial_module.giver_appearance
+    # Some control steps run their physics steps in one rollout call (World.advance_scripted):
+    # mj_step's loop, with each step's inputs set; timed as mj_step.
+    rollout = mujoco.rollout.Rollout.rollout
+    mujoco.rollout.Rollout.rollout = wrap("mj_step", rollout)  # type: ignore[method-assign]
     originals = {name: getattr(owner, attr) for name, (owner, attr) in _PARTS.items()}
     mujoco.mj_step = wrap("mj_step", mj_step)
     if args.parts:
@@ -73,6 +79,7 @@ def main() -> None:
         cpu = time.process_time() - t0
     finally:
         mujoco.mj_step, trial_module.giver_appearance = mj_step, appearance
+        mujoco.rollout.Rollout.rollout = rollout  # type: ignore[method-assign]
         for name, (owner, attr) in _PARTS.items():
             setattr(owner, attr, originals[name])
     phys = seconds.pop("mj_step")
