@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from handing_sim.robot.arm import ARM_JOINTS, ARM_SPEC, DEFAULT_POSE, arm_pose, handing_pose
+from handing_sim.robot.arm import ARM_JOINTS, ARM_SPEC, DEFAULT_POSE, handing_pose
 from handing_sim.robot.base import BaseController, BaseLimits
 from handing_sim.robot.command import RobotCommand
 from handing_sim.robot.head import HEAD_JOINTS, HEAD_SPEC, STRAIGHT_AHEAD, gaze_angles
@@ -125,7 +125,10 @@ class Actuators:
             if cmd.hand_height != self._hand_height:
                 self._hand_height = float(cmd.hand_height)
                 self._set_handing(handing_pose(self._hand_height))
-            self.arm_target = arm_pose(cmd.arm_extension, self._hand_height)
+            # arm_pose(cmd.arm_extension, hand height) with the handing pose kept for the
+            # height (its span): the same floats without solving the pose at every step.
+            e = min(max(float(cmd.arm_extension), 0.0), 1.0)
+            self.arm_target = DEFAULT_POSE + e * self._span
         if cmd.gaze_target is None:
             self.head_target = STRAIGHT_AHEAD.copy()
         else:
@@ -145,8 +148,13 @@ class Actuators:
         at a time, in the same operations as a step-by-step update, so stepping with the rows
         is the same bit for bit; rows stop changing once every channel is at its target, which
         lets the stepper hand runs of equal rows to mj_step in one call."""
+        return self.plan_runs(n, dt)[0]
+
+    def plan_runs(self, n: int, dt: float) -> tuple[np.ndarray, list[int]]:
+        """`plan(n, dt)` and the rows at which its runs of equal rows start (0 first, if n > 0):
+        those where a row differs from the one before in some column."""
         if n <= 0:
-            return np.empty((0, len(self.plan_ids)))
+            return np.empty((0, len(self.plan_ids))), []
         wheels = self.base.advance(n, dt)
         target = [*self.head_target.tolist(), *self.arm_target.tolist()]
         current = list(self._servo_setpoints)
@@ -172,7 +180,9 @@ class Actuators:
         plan[len(rows) :] = rows[-1]
         self._wheel_setpoints = list(rows[-1][:2])
         self._servo_setpoints = current
-        return plan
+        # Float lists compare element by element with the floats' ==, as numpy's != does.
+        starts = [0, *(k for k in range(1, len(rows)) if rows[k] != rows[k - 1])]
+        return plan, starts
 
     def _set_handing(self, q: np.ndarray) -> None:
         """The handing pose the arm heads for, and the span `arm_extension` projects on (read

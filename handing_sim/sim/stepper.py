@@ -673,8 +673,9 @@ class Stepper:
         self.monitor = copy.deepcopy(snap.monitor)
 
     # -- the robot's setpoints -------------------------------------------------------------
-    def run_plan(self, plan: np.ndarray) -> None:
-        """Run one physics step per row of `plan` (rows of `Actuators.plan`), no checks."""
+    def run_plan(self, plan: np.ndarray, starts: list[int] | None = None) -> None:
+        """Run one physics step per row of `plan` (rows of `Actuators.plan`), no checks;
+        `starts`: where its runs of equal rows start, if known (`Actuators.plan_runs`)."""
         ids, world = self.actuators.plan_ids, self.world
         n = len(plan)
         if not self.shortcuts:  # the plain computation
@@ -683,8 +684,9 @@ class Stepper:
                 world.advance(1)
             return
         # The shortcut: runs of equal rows in one mj_step call.
-        starts = [0, *(np.flatnonzero((plan[1:n] != plan[: n - 1]).any(axis=1)) + 1).tolist(), n]
-        for k, end in itertools.pairwise(starts):
+        if starts is None:
+            starts = [0, *(np.flatnonzero((plan[1:n] != plan[: n - 1]).any(axis=1)) + 1).tolist()]
+        for k, end in itertools.pairwise([*starts, n]):
             world.write_ctrl(ids, plan[k])
             world.advance(end - k)
 
@@ -784,14 +786,14 @@ class Stepper:
         MuJoCo warning."""
         world, bodies, n = self.world, self.bodies, self.n_sub
         bodies.begin(state, t)
-        plan = self.actuators.plan(n, world.dt)
+        plan, starts = self.actuators.plan_runs(n, world.dt)
         times = tuple(t + (k + 1) * world.dt for k in range(n))
         rows = self.watched_rows()
         handover: tuple[float, int] | None = None
         if rows is not None and len(rows) == 0:
             # Nobody could touch the robot or reach the flyer: MuJoCo runs alone, everyone is
             # placed once at the end (a straight walk nothing touched), no hand meets the flyer.
-            self.run_plan(plan)
+            self.run_plan(plan, starts)
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()
@@ -810,7 +812,7 @@ class Stepper:
                 ids = self.actuators.plan_ids
                 # A row equal to the one before leaves ctrl as it is: write only where they
                 # change.
-                writes = {0, *(np.flatnonzero((plan[1:] != plan[:-1]).any(axis=1)) + 1).tolist()}
+                writes = set(starts)
                 for k, ts in enumerate(times):
                     if k in writes:
                         world.write_ctrl(ids, plan[k])
