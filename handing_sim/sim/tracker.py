@@ -19,6 +19,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 
@@ -201,7 +202,10 @@ def _line_fits(group: list[_Track], count: int) -> tuple[np.ndarray, np.ndarray]
     stack of tracks, which makes for each track the BLAS call of its own vector @ matrix and
     vector @ vector), so a track's fit does not depend on which others share its length."""
     g = len(group)
-    s = np.array([list(tr.samples) for tr in group]).reshape(g, count, 3)
+    # The samples' floats straight into one array (np.array of nested lists parses each
+    # level; the values are the same).
+    flat = chain.from_iterable(chain.from_iterable(tr.samples for tr in group))
+    s = np.fromiter(flat, dtype=float, count=g * count * 3).reshape(g, count, 3)
     tt = s[:, :, 0] - s[:, -1:, 0]
     t_mean = np.add.reduce(tt, axis=1) / count
     tc = tt - t_mean[:, None]
