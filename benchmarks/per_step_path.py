@@ -1,24 +1,26 @@
-"""Why a trial's control steps take the per-step path, and how many a sharper test could spare.
+"""Why a trial's control steps watch people at every physics step, and which of those run the
+physics in one rollout call (`Stepper._run_scripted`) or one step at a time.
 
     python benchmarks/per_step_path.py [--trials 4] [--seed 0]
 
-A control step runs its 20 physics steps one at a time, with the pedestrians synced at each, when
-`Stepper.watched_rows` names anyone (Stepper.control_step); else MuJoCo runs them in one call.
-That test is decided before the step, from bounds: the robot's reach over every joint angle
-(`robot_reach_bound`), its motion under ROBOT_ACCEL_BOUND, each person's travel in any
-direction. This counts, over field-experiment trials of both conditions, the control steps
-that took the per-step path and why:
+A control step in which `Stepper.watched_rows` names anyone moves those people at every
+physics step; else MuJoCo runs its 20 steps alone in one call. That test is decided before the
+step, from bounds: the robot's reach over every joint angle (`robot_reach_bound`), its motion
+under ROBOT_ACCEL_BOUND, each person's travel in any direction. A watched control step runs
+its physics in one rollout call too, the moves between steps given beforehand, unless a hand
+reaches for the flyer in the clip (its path follows the flyer site), someone enters or leaves
+(the model changes after the first step), or a hand came near the flyer site (the step is
+run again one step at a time). This counts, over field-experiment trials of both conditions,
+the watched control steps and why they were watched:
 
 - someone's body or hanging hand within the worst-case bound (what watched_rows tests);
 - only hands in motion (reaching, or on their way back) of people outside that bound;
 - someone's body or hand actually within the robot's reach of its root at one of the step's
   syncs (measured afterwards; the robot is then one 5 ms step on from where MuJoCo's collision
-  test saw it, a few millimetres): the steps that no sharper test of who is near could have
-  sent to MuJoCo alone.
+  test saw it, a few millimetres; in a step run in one rollout call, at its last sync only);
 
-The difference between the first and the last is the most a sharper test could move to the
-one-call path (the hands-only share needs the moving hands computed without MuJoCo), and the
-wall time per control step on either path prices it."""
+then how many ran in one rollout call and why the others ran one step at a time, and the wall
+time per control step on each path."""
 
 from __future__ import annotations
 
@@ -73,6 +75,10 @@ class _Census:
             else:
                 self.current["bound"] = rows is None or len(rows) > 0
             self.current["tilted"] = not robot_within_tilt_bound(world)
+            if rows is not None and len(rows) and pk is not None:
+                in_clip = world.flyer_holder() is None
+                self.current["reaching"] = in_clip and any(pk.reaching[k] for k in rows.tolist())
+                self.current["coming_going"] = bool(bodies._leaving or bodies._entering)
             return rows
 
         return wrapped
@@ -100,6 +106,15 @@ class _Census:
 
         return wrapped
 
+    def scripted(self, fn: Callable[..., bool]) -> Callable[..., bool]:
+        def wrapped(stepper: Stepper, *args: Any) -> bool:
+            ran = fn(stepper, *args)
+            if self.current is not None:
+                self.current["scripted"] = ran
+            return ran
+
+        return wrapped
+
     def advance(self, fn: Callable[..., None]) -> Callable[..., None]:
         def wrapped(stepper: Stepper, t: float, state: Any) -> Any:
             self.current = {
@@ -108,6 +123,9 @@ class _Census:
                 "gap": math.inf,
                 "hand_radius": stepper.monitor.radius_m,
                 "reach": stepper.reach,
+                "scripted": False,
+                "reaching": False,
+                "coming_going": False,
             }
             try:
                 return fn(stepper, t, state)
@@ -136,13 +154,16 @@ def main() -> None:
     loaded = scenario.load()
     census = _Census()
     saved = (Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step)
+    run_scripted = Stepper._run_scripted
     Stepper.watched_rows = census.rows(saved[0])  # type: ignore[method-assign]
     PedestrianBodies.sync = census.sync(saved[1])  # type: ignore[method-assign]
     Stepper.control_step = census.advance(saved[2])  # type: ignore[method-assign]
+    Stepper._run_scripted = census.scripted(run_scripted)  # type: ignore[method-assign]
     try:
         _run(loaded, args.trials, args.seed)
     finally:
         Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step = saved
+        Stepper._run_scripted = run_scripted  # type: ignore[method-assign]
     # The same trials again (the same control steps, in the same order), timed without the
     # census's own work at every sync.
     walls: list[float] = []
@@ -164,27 +185,34 @@ def main() -> None:
         raise RuntimeError("the timed run took other control steps than the census")
     n = len(steps)
     per_step = [k for k, s in enumerate(steps) if s["syncs"] > 1]
-    one_call = [k for k, s in enumerate(steps) if s["syncs"] <= 1]
-    bound = sum(steps[k]["bound"] for k in per_step)
-    hands_only = len(per_step) - bound
-    near = sum(steps[k]["gap"] <= steps[k]["reach"] for k in per_step)
+    scripted = [k for k, s in enumerate(steps) if s["scripted"]]
+    alone = [k for k, s in enumerate(steps) if s["syncs"] <= 1 and not s["scripted"]]
+    watched = per_step + scripted
+    bound = sum(steps[k]["bound"] for k in watched)
+    hands_only = len(watched) - bound
+    near = sum(steps[k]["gap"] <= steps[k]["reach"] for k in watched)
+    reaching = sum(steps[k]["reaching"] for k in per_step)
+    coming = sum(steps[k]["coming_going"] and not steps[k]["reaching"] for k in per_step)
+    fallback = len(per_step) - reaching - coming
     print(f"{2 * args.trials} trials, {n} control steps after the warm-up")
-    print(f"  per-step path                         {len(per_step):5d}  {len(per_step) / n:6.1%}")
+    print(f"  someone watched at every physics step {len(watched):5d}  {len(watched) / n:6.1%}")
     print(f"    someone within the worst-case bound {bound:5d}  {bound / n:6.1%}")
     print(f"    only hands in motion, farther       {hands_only:5d}  {hands_only / n:6.1%}")
     print(f"    someone actually within reach       {near:5d}  {near / n:6.1%}")
-    slow = float(np.mean([walls[k] for k in per_step])) if per_step else 0.0
-    fast = float(np.mean([walls[k] for k in one_call])) if one_call else 0.0
-    spared = len(per_step) - near
+    print(f"  of those, in one rollout call         {len(scripted):5d}  {len(scripted) / n:6.1%}")
+    print(f"  and on the per-step path              {len(per_step):5d}  {len(per_step) / n:6.1%}")
+    print(f"    a hand reaching for the flyer       {reaching:5d}  {reaching / n:6.1%}")
+    print(f"    someone entering or leaving         {coming:5d}  {coming / n:6.1%}")
+    print(f"    other (a hand near the flyer site)  {fallback:5d}  {fallback / n:6.1%}")
+
+    def mean_ms(ks: list[int]) -> float:
+        return float(np.mean([walls[k] for k in ks])) * 1e3 if ks else 0.0
+
     print(
-        f"physics steps of a control step: {slow * 1e3:.2f} ms on the per-step path, "
-        f"{fast * 1e3:.2f} ms in one call (wall, mean, timed in a second run)"
-    )
-    print(
-        f"at most {spared} of {len(per_step)} per-step control steps "
-        f"({spared / max(len(per_step), 1):.0%}) could run in one call under an exact test of "
-        f"who is near, with moving hands computed apart: {spared * (slow - fast):.2f} s of the "
-        f"trials' {wall:.2f} s wall ({spared * (slow - fast) / wall:.1%})"
+        f"physics steps of a control step (wall, mean, timed in a second run): "
+        f"{mean_ms(per_step):.2f} ms on the per-step path, {mean_ms(scripted):.2f} ms in one "
+        f"rollout call with the watched people moved between steps, {mean_ms(alone):.2f} ms "
+        f"for MuJoCo alone; the trials' wall {wall:.2f} s"
     )
 
 
