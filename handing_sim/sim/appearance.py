@@ -15,17 +15,17 @@ def giver_appearance(
     """The giver's appearance at time `t` (poses, sites, who holds the flyer) with the
     utterances so far and the embodiment (a robot or a person: anyone sees which)."""
     x, y, yaw = world.robot_pose()
-    # np.array copies: the appearance owns its arrays whatever the world hands out.
+    # The world's accessors hand out fresh copies: the appearance owns its arrays.
     return GiverAppearance(
         t=float(t),
         position=np.array([x, y], dtype=float),
-        velocity=np.array(world.robot_velocity(), dtype=float),
+        velocity=world.robot_velocity(),
         yaw=float(yaw),
         radius=float(world.robot_radius),
-        head_position=np.array(world.head_position(), dtype=float),
-        gaze_direction=np.array(world.gaze_direction(), dtype=float),
-        hand_position=np.array(world.hand_position(), dtype=float),
-        flyer_position=np.array(world.flyer_position(), dtype=float),
+        head_position=world.head_position(),
+        gaze_direction=world.gaze_direction(),
+        hand_position=world.hand_position(),
+        flyer_position=world.flyer_position(),
         flyer_in_hand=world.flyer_holder() is None,
         hand_forward_m=float(world.hand_forward()),
         please_times=tuple(float(p) for p in please_times),

@@ -401,14 +401,14 @@ class PedestrianBodies:
         reach = np.maximum(body_radius, st.shoulder_half + hand_slack)
         return gap <= radius + reach
 
-    def hands_in_motion(self) -> np.ndarray:
-        """Mask over the state's rows: hands that reach (flyer in the clip) or are on their way
-        back to rest."""
+    def hands_in_motion(self) -> list[int]:
+        """The state's rows whose hands reach (flyer in the clip) or are on their way back to
+        rest, in row order."""
         pk = self._pack
         assert pk is not None
         in_clip = self.world.flyer_holder() is None
-        moving = [(in_clip and r) or not a for r, a in zip(pk.reaching, pk.at_rest, strict=True)]
-        return np.array(moving, dtype=bool)
+        rows = zip(pk.reaching, pk.at_rest, strict=True)
+        return [k for k, (r, a) in enumerate(rows) if (in_clip and r) or not a]
 
     # -- the write ---------------------------------------------------------------------------
     @staticmethod
@@ -722,7 +722,10 @@ class Stepper:
         if n == 0:
             return np.empty(0, dtype=int)
         near = bodies.within_bound(centre, radius, body_radius, hand_slack, horizon)
-        return np.flatnonzero(near | bodies.hands_in_motion())
+        moving = bodies.hands_in_motion()
+        if moving:  # rarely: the watched rows are then those near and those whose hands move
+            near[moving] = True
+        return np.flatnonzero(near)
 
     def _run_scripted(self, plan: np.ndarray, times: tuple[float, ...], rows: np.ndarray) -> bool:
         """The control step's physics steps in one call into MuJoCo, the rows moved between
