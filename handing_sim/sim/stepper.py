@@ -8,7 +8,8 @@ physics times the tracker samples at, the handover, who touches the robot). Noth
 indexes MuJoCo's arrays, nothing below it (the world, the crowd, the actuators) calls another.
 
 Every shortcut it takes is checked, bit for bit, against the plain computation written beside it
-(tests/test_stepping.py); `Stepper.shortcuts = False` runs the plain ones only:
+(tests/test_stepping.py, tests/test_scripted_steps.py); `Stepper.shortcuts = False` runs the plain
+ones only:
 
 - runs of equal setpoints go to mj_step in one call (`run_plan`; plain: one step per row);
 - a control step in which nobody could touch the robot or reach the flyer runs MuJoCo alone and
@@ -18,6 +19,13 @@ Every shortcut it takes is checked, bit for bit, against the plain computation w
   each person's body or hanging hand walking in any direction (`PedestrianBodies.within_bound`);
 - otherwise only the people within that bound (and any hand in motion) are moved at every
   step, the rest placed at the step's end (`PedestrianBodies.sync` with rows; plain: all rows);
+- when those moves do not depend on the physics (nobody enters or leaves, no hand reaches for
+  the flyer in the clip: bodies walk straight, hands hang at rest or go back to it), they are
+  computed before the first step and MuJoCo runs the steps with them in one call
+  (`Stepper._run_scripted`, `World.advance_scripted`: mujoco.rollout); the handover rule is
+  then checked afterwards against the flyer site after each step (a position sensor), and a
+  hand within a millimetre of its radius sends the control step back to its start and onto
+  the per-step path (plain: one mj_step call per step, the rule after each);
 - the handover rule measures only their hands, in plain floats (`_handover_near`; plain:
   `HandoverMonitor.update` over every hand)."""
 
