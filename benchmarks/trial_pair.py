@@ -1,0 +1,113 @@
+"""Two checkouts' field-experiment trials by CPU time, trial by trial in lockstep: for comparing
+versions on a loaded machine, where runs of benchmarks/trial_cpu.py minutes apart drift by
+10-15% with the neighbours' load while a change is worth a few per cent. Each checkout runs
+in its own worker process (its own tree first on the path); the workers take the same trial
+in turn, the order swapped every trial, so both see the same load.
+
+    python benchmarks/trial_pair.py BEFORE_TREE AFTER_TREE [--trials 12]
+
+Trials 0..k-1 of both conditions (after one to warm the caches) on one world per worker. Per
+checkout: the trials' CPU seconds, those of their physics (mj_step calls and the rollout
+calls that run some control steps' physics steps in one go) and the rest; then the line
+`pair: rest X.XXX, total Y.YYY (after over before)`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+_WORKER = r"""
+import json, sys, time
+import mujoco
+import mujoco.rollout
+from handing_sim.sim import scenario
+from handing_sim.sim.trial import run_trial
+from handing_sim.sim.world import World
+
+physics = [0.0]
+mj_step, rollout = mujoco.mj_step, mujoco.rollout.Rollout.rollout
+
+def timed_step(*args):
+    t0 = time.process_time()
+    try:
+        return mj_step(*args)
+    finally:
+        physics[0] += time.process_time() - t0
+
+def timed_rollout(*args, **kwargs):
+    t0 = time.process_time()
+    try:
+        return rollout(*args, **kwargs)
+    finally:
+        physics[0] += time.process_time() - t0
+
+mujoco.mj_step, mujoco.rollout.Rollout.rollout = timed_step, timed_rollout
+loaded = scenario.load()
+world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
+run_trial(loaded.scenario, "proposed", 0, 1, world=world)  # caches warm
+print("ready", flush=True)
+for line in sys.stdin:
+    trial, condition = line.split()
+    p0, t0 = physics[0], time.process_time()
+    run_trial(loaded.scenario, condition, int(trial), 1, world=world)
+    print(json.dumps([time.process_time() - t0, physics[0] - p0]), flush=True)
+"""
+
+
+def _start(tree: Path) -> subprocess.Popen[str]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    worker = subprocess.Popen(
+        [sys.executable, "-c", _WORKER],
+        cwd=tree,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert worker.stdout is not None
+    if worker.stdout.readline().strip() != "ready":
+        raise RuntimeError(f"{tree}: the worker did not start")
+    return worker
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("before", type=Path)
+    parser.add_argument("after", type=Path)
+    parser.add_argument("--trials", type=int, default=12)
+    args = parser.parse_args()
+    trees = [args.before.resolve(), args.after.resolve()]
+    workers = [_start(tree) for tree in trees]
+    totals = [[0.0, 0.0], [0.0, 0.0]]  # per checkout: CPU s, physics CPU s
+    try:
+        for k in range(args.trials):
+            for condition in ("proposed", "frontal"):
+                for i in (0, 1) if k % 2 == 0 else (1, 0):
+                    worker = workers[i]
+                    assert worker.stdin is not None and worker.stdout is not None
+                    worker.stdin.write(f"{k} {condition}\n")
+                    worker.stdin.flush()
+                    cpu, physics = json.loads(worker.stdout.readline())
+                    totals[i][0] += cpu
+                    totals[i][1] += physics
+    finally:
+        for worker in workers:
+            if worker.stdin is not None:
+                worker.stdin.close()
+            worker.wait()
+    for tree, (cpu, physics) in zip(trees, totals, strict=True):
+        print(
+            f"{tree}: {2 * args.trials} trials, {cpu:.2f} CPU s = physics {physics:.2f} + rest "
+            f"{cpu - physics:.2f}; {cpu / physics:.2f}x own physics"
+        )
+    (cpu0, phys0), (cpu1, phys1) = totals
+    rest, total = (cpu1 - phys1) / (cpu0 - phys0), cpu1 / cpu0
+    print(f"pair: rest {rest:.3f}, total {total:.3f} (after over before)")
+
+
+if __name__ == "__main__":
+    main()
