@@ -50,6 +50,7 @@ from handing_sim.sim.handover import HandoverMonitor
 from handing_sim.sim.world import World, WorldSnapshot
 
 ROBOT_TILT_BOUND = math.radians(8.0)  # rad: robot_reach_bound holds up to this tilt
+_UPRIGHT_COS = math.cos(0.5 * ROBOT_TILT_BOUND)  # robot_within_tilt_bound's threshold
 # Bounds on what can change within one control step, for deciding who needs watching at every
 # physics step: the base's acceleration (the wheels' force limits give the 40 kg base at most
 # 7.7 m/s^2; contacts with people only happen to people being watched), and a slack for float
@@ -129,7 +130,7 @@ def robot_reach_bound(world: World) -> float:
 def robot_within_tilt_bound(world: World) -> bool:
     """Whether the robot stands within ROBOT_TILT_BOUND of upright (where `robot_reach_bound`
     holds), with margin for a step's further tilt."""
-    return bool(world.robot_up()[2] >= math.cos(0.5 * ROBOT_TILT_BOUND))
+    return world.robot_up_z() >= _UPRIGHT_COS
 
 
 # ---------------------------------------------------------------------- the pedestrians' bodies

@@ -296,8 +296,12 @@ class TrialSession:
         if command.say_please:
             self.please.append(t)
         self.actuators.apply(command, arm=arm)
-        robot_pose = world.robot_pose()
-        giver = giver_appearance(world, t, tuple(self.please), self.is_robot)
+        # Read once for the appearance and the recording (the crowd's step between them does
+        # not touch the world; each keeps its own copy).
+        robot_pose, flyer = world.robot_pose(), world.flyer_position()
+        giver = giver_appearance(
+            world, t, tuple(self.please), self.is_robot, robot_pose, flyer.copy()
+        )
         state = crowd.step(t, giver, robot_pose[:2], world.robot_velocity())
         ids, xy = state.ids, state.positions(t)
         self.rec.add(
@@ -306,7 +310,7 @@ class TrialSession:
             self.actuators.arm_extension(),
             ids,
             xy,
-            world.flyer_position(),
+            flyer,
             world.hand_position(),
             self.handover_t is not None,
             command.say_please,

@@ -169,6 +169,7 @@ class World:
         self._key_home = m.key("home").id
         self._flyer_holder: int | None = None
         self._q_holder, self._q_flyer, self._offset = np.zeros(4), np.zeros(4), np.zeros(3)
+        self._up_mat = np.empty(9)  # robot_up_z's rotation matrix
 
     @property
     def robot_body(self) -> int:
@@ -389,6 +390,12 @@ class World:
     def robot_up(self) -> np.ndarray:
         """The robot's body z axis in the hall frame (1 in z when upright)."""
         return self._robot_rot()[:, 2].copy()
+
+    def robot_up_z(self) -> float:
+        """`robot_up()[2]` alone, the same float (read every control step)."""
+        mat = self._up_mat
+        mujoco.mju_quat2Mat(mat, self._qpos[self._qpos_root + 3 : self._qpos_root + 7])
+        return float(mat[8])
 
     @property
     def robot_radius(self) -> float:
