@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import AnticipationParams
 
 # Role of walker i against walker j in `passing_roles`.
@@ -47,9 +48,14 @@ def passing_roles(r: np.ndarray, heading: np.ndarray, margin: float) -> np.ndarr
     """(n, n) roles: SECOND when the other's closest point lies more than `margin` ahead of mine
     along the pair's mean heading (so it passes in front of me), FIRST when behind, NONE
     otherwise (head-on, or too close to call). `heading`: unit walking directions (n, 2)."""
-    mean = heading[:, None, :] + heading[None, :, :]
-    along = np.sum(r * mean, axis=2)
-    scale = np.maximum(np.linalg.norm(mean, axis=2), 1e-9)
+    return _roles(r, heading[:, None, :] + heading[None, :, :], margin)
+
+
+def _roles(r: np.ndarray, mean: np.ndarray, margin: float) -> np.ndarray:
+    """`passing_roles` from the closest points `r` (..., 2) and the sums of the pairs' two
+    headings `mean` (..., 2), for the (n, n) arrays or a list of pairs alike."""
+    along = np.sum(r * mean, axis=-1)
+    scale = np.maximum(np.linalg.norm(mean, axis=-1), 1e-9)
     ahead = along / scale
     roles = np.full(ahead.shape, NONE, dtype=int)
     roles[ahead > margin] = SECOND
@@ -70,18 +76,20 @@ def give_way(
     current velocity (what the others perceive); `pref`: each walker's own preferred velocity;
     `heading`: unit walking directions; `excluded`: (n, n) pairs that do not anticipate each
     other (a person and its walking partner). Below SMALL walkers, the pairs are walked in
-    plain floats (`_give_way_pairs`, the same floats as the (n, n) arrays)."""
+    plain floats (`_give_way_pairs`), from LARGE on only the pairs within range are
+    (`_give_way_neighbours`): the same floats as the (n, n) arrays."""
     n = len(xy)
     if n < 2:
         return pref
     if n < SMALL:
-        delta = _give_way_pairs(xy, vel, pref, heading, excluded, fov_half_angle, params)
-        if delta is None:
-            return pref
+        pass_over = _give_way_pairs
+    elif n < LARGE:
+        pass_over = _give_way_arrays
     else:
-        delta = _give_way_arrays(xy, vel, pref, heading, excluded, fov_half_angle, params)
-        if delta is None:
-            return pref
+        pass_over = _give_way_neighbours
+    delta = pass_over(xy, vel, pref, heading, excluded, fov_half_angle, params)
+    if delta is None:
+        return pref
     size = np.hypot(delta[:, 0], delta[:, 1])
     cap = params.max_change.value
     delta = delta * np.minimum(1.0, cap / np.maximum(size, 1e-12))[:, None]
@@ -94,6 +102,13 @@ def give_way(
 # C-ordered (n, n, 2) terms one row after another in index order, never pairwise, as the
 # plain floats do (tests/test_crowd_shortcuts.py checks both up to 32 walkers).
 SMALL = 12
+# From this many walkers on, `give_way` computes only the pairs within `range` of each other,
+# found by a k-d tree: at a given density their number grows about linearly in people,
+# the (n, n) arrays' quadratically. Below, the tree and the bookkeeping of a pair list cost
+# more than the arrays (measured on random crowds in the 12 m x 8 m hall and at 0.3 people
+# per m^2: equal at about 26 walkers, the arrays twice as dear at 48).
+# Both give the same floats at any n (tests/test_neighbour_pairs.py).
+LARGE = 28
 
 
 def _give_way_arrays(
@@ -140,6 +155,62 @@ def _give_way_arrays(
     away = np.where((mpd > 1e-9)[:, :, None], -r / np.maximum(mpd, 1e-9)[:, :, None], fallback)
     gain = share * (threshold - mpd) / np.maximum(tau, params.min_time.value)
     return np.sum(np.where(conflict[:, :, None], away * gain[:, :, None], 0.0), axis=1)
+
+
+def _give_way_neighbours(
+    xy: np.ndarray,
+    vel: np.ndarray,
+    pref: np.ndarray,
+    heading: np.ndarray,
+    excluded: np.ndarray,
+    fov_half_angle: float,
+    params: AnticipationParams,
+) -> np.ndarray | None:
+    """`_give_way_arrays` over the pairs of walkers within `range` of each other only (a pair
+    farther apart is never in view, so never in conflict), in the same elementwise operations
+    on each pair, each walker's corrections summed over the others in index order
+    (`row_sums`), so the same floats. The 2-vectors are held as their x and y columns: a dot
+    product or squared length is then x + y, what numpy's sum over an axis of two adds (but
+    for the sign of a zero, as numpy starts from +0.0; here a zero dot product only meets a
+    comparison, and a zero tau none, so no result can tell)."""
+    n = len(xy)
+    speed = np.hypot(vel[:, 0], vel[:, 1])
+    pref_speed = np.hypot(pref[:, 0], pref[:, 1])
+    min_speed = params.min_speed.value
+    walkers = np.flatnonzero((pref_speed >= min_speed) & (speed >= min_speed))
+    if len(walkers) < 2:
+        return None
+    reach = params.range.value
+    i, j = pairs_within(xy[walkers], reach)
+    i, j = walkers[i], walkers[j]
+    x, y = xy[:, 0], xy[:, 1]
+    hx, hy = heading[:, 0], heading[:, 1]
+    dpx, dpy = x[j] - x[i], y[j] - y[i]
+    dist = np.sqrt(dpx * dpx + dpy * dpy)
+    keep = (dist <= reach) & ~excluded[i, j]
+    keep &= (dpx * hx[i] + dpy * hy[i]) / np.maximum(dist, 1e-9) >= np.cos(fov_half_angle)
+    i, j, dpx, dpy = i[keep], j[keep], dpx[keep], dpy[keep]
+    # closest_approach, pair by pair.
+    dvx, dvy = vel[j, 0] - pref[i, 0], vel[j, 1] - pref[i, 1]
+    vv = dvx * dvx + dvy * dvy
+    moving = vv > 1e-12
+    tau = np.where(moving, -(dpx * dvx + dpy * dvy) / np.where(moving, vv, 1.0), 0.0)
+    tau = np.maximum(tau, 0.0)
+    rx, ry = dpx + dvx * tau, dpy + dvy * tau
+    mpd = np.sqrt(rx * rx + ry * ry)
+    threshold = params.mpd_threshold.value
+    conflict = (tau > 0.0) & (tau <= params.horizon.value) & (mpd < threshold)
+    if not conflict.any():
+        return None
+    i, j, tau, mpd = i[conflict], j[conflict], tau[conflict], mpd[conflict]
+    r = np.stack([rx[conflict], ry[conflict]], axis=1)
+    roles = _roles(r, heading[i] + heading[j], params.role_margin.value)
+    second = params.share_second.value
+    share = np.where(roles == SECOND, second, np.where(roles == FIRST, 1.0 - second, 0.5))
+    fallback = np.where((roles == FIRST)[:, None], 1.0, -1.0) * heading[i]
+    away = np.where((mpd > 1e-9)[:, None], -r / np.maximum(mpd, 1e-9)[:, None], fallback)
+    gain = share * (threshold - mpd) / np.maximum(tau, params.min_time.value)
+    return row_sums(i, j, away * gain[:, None], n)
 
 
 def _give_way_pairs(

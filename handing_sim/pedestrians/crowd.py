@@ -395,19 +395,25 @@ class Crowd:
             if p.mind.intent is not intents[k] and p.mind.intent.mode is Mode.WALK:
                 intents[k] = p.mind.intent
         speed = np.hypot(vel[:, 0], vel[:, 1])
-        standing = speed < sp.standing_speed.value
-        if not standing.any():
+        standing = (speed < sp.standing_speed.value).tolist()
+        if not any(standing):
             return
-        walkers = [k for k, p in enumerate(people) if p.mind.may_look and not standing[k]]
+        walkers = [k for k, p in enumerate(people) if not standing[k] and p.mind.may_look]
         if not walkers:
             return
         facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
-        seen = seen_standing(xy, speed, heading, self.params.perception.fov_half_angle.value, sp)
-        for k in walkers:
-            if not seen[k].any():
+        fov = self.params.perception.fov_half_angle.value
+        them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
+        # Walkers who see the same standing people see the same focus: each set's once.
+        focus: dict[bytes, tuple[int, np.ndarray]] = {}
+        for k, row in zip(walkers, seen, strict=True):
+            if not row.any():
                 continue
-            n, point = common_focus(xy[seen[k]], facing[seen[k]], sp.gaze_tolerance.value)
+            key = row.tobytes()
+            if key not in focus:
+                focus[key] = common_focus(xy[them[row]], facing[them[row]], sp.gaze_tolerance.value)
+            n, point = focus[key]
             h = look_hazard(n, sp)
             mind = people[k].mind
             if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):

@@ -68,18 +68,22 @@ def seen_standing(
     heading: np.ndarray,
     fov_half_angle: float,
     params: SocialParams,
-) -> np.ndarray:
-    """(n, n): walker i (row) sees person j standing within range and its visual field
-    (positions `xy`, speeds `speed`, unit walking directions `heading`, all (n, ...))."""
-    d = xy[None, :, :] - xy[:, None, :]
+    viewers: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(standing, seen): the indices of the people standing (`speed` below the standing speed),
+    and (len(viewers), len(standing)) whether each of the `viewers` (indices; default everyone)
+    sees each of them within range and its visual field (positions `xy`, speeds `speed`, unit
+    walking directions `heading`, all (n, ...)). Only the standing people's columns are
+    computed: they are the few that can be seen standing, and the rest of the n^2 pairs would
+    cost a crowd quadratically for nothing."""
+    standing = np.flatnonzero(speed < params.standing_speed.value)
+    if viewers is None:
+        viewers = np.arange(len(xy))
+    d = xy[None, standing, :] - xy[viewers, None, :]
     dist = np.hypot(d[:, :, 0], d[:, :, 1])
-    cos_b = np.sum(d * heading[:, None, :], axis=2) / np.maximum(dist, 1e-9)
-    return (
-        (speed < params.standing_speed.value)[None, :]
-        & (dist <= params.range.value)
-        & (dist > 1e-9)
-        & (cos_b >= math.cos(fov_half_angle))
-    )
+    cos_b = np.sum(d * heading[viewers, None, :], axis=2) / np.maximum(dist, 1e-9)
+    seen = (dist <= params.range.value) & (dist > 1e-9) & (cos_b >= math.cos(fov_half_angle))
+    return standing, seen
 
 
 def onlookers(
@@ -95,8 +99,8 @@ def onlookers(
     else's position `xy`, `speed` and unit `facing`; `heading`: i's walking direction)."""
     headings = np.zeros_like(xy)
     headings[i] = heading
-    seen = seen_standing(xy, speed, headings, fov_half_angle, params)[i]
-    seen[i] = False
-    if not seen.any():
+    standing, seen = seen_standing(xy, speed, headings, fov_half_angle, params, np.array([i]))
+    them = standing[seen[0] & (standing != i)]
+    if len(them) == 0:
         return 0, np.zeros(2)
-    return common_focus(xy[seen], facing[seen], params.gaze_tolerance.value)
+    return common_focus(xy[them], facing[them], params.gaze_tolerance.value)
