@@ -1,10 +1,11 @@
 """Cost of one 10 Hz crowd step (perception, decisions, ORCA): ms per step for 10, 30 and 100
 pedestrians in the 8 m x 12 m hall with a robot approaching; then, at a fixed density of 0.3
 people per m^2 in an open area sized to fit (walkers crossing to the far side; the crowd's leave
-and new ones arrive), 30, 100 and 300 people beside bare pyrvo with the crowd's own ORCA
+and new ones arrive), 30, 100, 300 and 1,000 people beside bare pyrvo with the crowd's own ORCA
 settings (the same time step, neighbour distance and count, time horizons, radii, speed caps and
 walls; agents walking to the far side and back, one preferred velocity each per step) and, when
-it is importable, navground's ORCA: the fastest of 4 alternated runs each, and the ratio.
+it is importable, navground's ORCA: the fastest of 4 alternated runs each, the ratio, and the
+cost per 100 people (flat when the cost is linear in people).
 
 Run: PYTHONPATH=. python benchmarks/pedestrians.py"""
 
@@ -79,12 +80,13 @@ def _open_area(n: int) -> Geometry:
 def _start_points(geometry: Geometry, n: int, rng: np.random.Generator) -> np.ndarray:
     """`n` points on the floor at least 0.5 m apart (random, as the crowd's populate)."""
     hl, hw = geometry.length / 2 - 1.0, geometry.width / 2 - 1.0
-    points: list[np.ndarray] = []
+    points = np.zeros((0, 2))
     while len(points) < n:
         p = rng.uniform([-hl, -hw], [hl, hw])
-        if all(float(np.hypot(*(p - q))) >= 0.5 for q in points):
-            points.append(p)
-    return np.array(points)
+        d = p[None, :] - points
+        if np.all(np.hypot(d[:, 0], d[:, 1]) >= 0.5):
+            points = np.vstack([points, p])
+    return points
 
 
 def _bare_pyrvo(geometry: Geometry, n: int, seed: int = 0) -> float:
@@ -176,7 +178,7 @@ def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:
     return (time.perf_counter() - t0) / STEPS * 1e3
 
 
-def against_peers(sizes: tuple[int, ...] = (30, 100, 300)) -> None:
+def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
     """The crowd beside bare pyrvo (and navground) at DENSITY, alternated, fastest of RUNS."""
     has_navground = importlib.util.find_spec("navground") is not None
     best: dict[tuple[str, int], float] = {}
@@ -199,11 +201,13 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300)) -> None:
         f"open area at {DENSITY} /m^2: ms per 0.1 s step, fastest of {RUNS} alternated runs"
         + ("" if has_navground else " (navground not importable: not measured)")
     )
+    print("  (per 100: ms per step per 100 people, the crowd's by its mean count; flat if linear)")
     for n in sizes:
         crowd, rvo = best["crowd", n], best["pyrvo", n]
         line = (
-            f"  {n:4d} people (crowd's mean {people[n]:5.1f}): crowd {crowd:6.2f}, bare pyrvo "
-            f"{rvo:6.3f} ms/step: crowd / pyrvo {crowd / rvo:5.1f}x"
+            f"  {n:4d} people (crowd's mean {people[n]:6.1f}): crowd {crowd:7.2f} "
+            f"({crowd / people[n] * 100:5.2f} per 100), bare pyrvo {rvo:6.3f} "
+            f"({rvo / n * 100:5.3f} per 100) ms/step: crowd / pyrvo {crowd / rvo:5.1f}x"
         )
         if ("navground", n) in best:
             nav = best["navground", n]

@@ -2,19 +2,25 @@
 as over all pairs: the anticipation's `_give_way_neighbours` against its (n, n) arrays on random
 crowds (partners, people standing, pairs exactly at the range), the candidate pairs against a
 brute-force search, and the row sums against numpy's sum over the (n, n, 2) axis, signed zeros
-included. Compared byte for byte (np.array_equal takes -0.0 for 0.0)."""
+included; social influence's sight lines toward the standing only against all pairs; and the
+counterfactual ORCA solve's shortcut. Compared byte for byte
+(np.array_equal takes -0.0 for 0.0)."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_neighbours
+from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.pedestrians.social import seen_standing
 
 FOV = math.radians(100.0)
 
@@ -115,3 +121,65 @@ def test_row_sums_are_numpys_sums_over_the_pairs_axis(seed: int, n: int) -> None
     shuffle = rng.permutation(len(rows))  # in any order: row_sums puts them in column order
     rows, cols = rows[shuffle], cols[shuffle]
     assert _same_bytes(row_sums(rows, cols, terms[rows, cols], n), expected)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 30))
+def test_the_counterfactual_solve_finds_the_preferred_velocities_in_place(
+    seed: int, n: int
+) -> None:
+    """An ORCA step leaves the preferred velocities as written, so `without_robot`, which does
+    not write them again, answers what writing them again would (on a copy of the same sim)."""
+    rng = np.random.default_rng(seed)
+    loco = Locomotion(Geometry(), PedestrianParams().locomotion)
+    xy = rng.uniform([-5.0, -3.0], [5.0, 3.0], (n, 2))
+    agents = np.array([loco.add(p, 0.22, 1.8) for p in xy])
+    vel, pref = rng.normal(0.0, 1.0, (n, 2)), rng.normal(0.0, 1.0, (n, 2))
+    loco.set_robot(rng.uniform(-2.0, 2.0, 2), rng.normal(0.0, 0.5, 2), 0.3)
+    loco.step(agents, xy, vel, pref)
+    for a, p in zip(agents.tolist(), pref.astype(np.float32).tolist(), strict=True):
+        q = loco._sim.get_agent_pref_velocity(a)
+        assert (q.x, q.y) == tuple(p)
+    written = copy.deepcopy(loco)
+    written._sim.set_agent_position(written._robot, (-1.0e5, -1.0e5))
+    written._sim.set_agent_velocity(written._robot, (0.0, 0.0))
+    written._sim.set_agent_pref_velocity(written._robot, (0.0, 0.0))
+    written._load(agents, xy, vel, pref)
+    assert _same_bytes(loco.without_robot(agents, xy, vel, pref), written._solve(agents))
+
+
+def _seen_standing_all_pairs(xy, speed, heading, fov_half_angle, params):  # type: ignore[no-untyped-def]
+    """Social influence's sight lines as the (n, n) matrix over all pairs (what `seen_standing`
+    computes for the standing people's columns only)."""
+    d = xy[None, :, :] - xy[:, None, :]
+    dist = np.hypot(d[:, :, 0], d[:, :, 1])
+    cos_b = np.sum(d * heading[:, None, :], axis=2) / np.maximum(dist, 1e-9)
+    return (
+        (speed < params.standing_speed.value)[None, :]
+        & (dist <= params.range.value)
+        & (dist > 1e-9)
+        & (cos_b >= math.cos(fov_half_angle))
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 60),
+    spread=st.sampled_from([2.0, 8.0, 20.0]),
+)
+def test_seen_standing_is_the_all_pairs_matrix_on_the_standing_columns(
+    seed: int, n: int, spread: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    xy = np.round(rng.uniform(-spread, spread, (n, 2)) * 2.0) / 2.0  # ties at the 10 m range
+    speed = rng.choice([0.0, 0.1, 0.2, 1.0], n)
+    angle = rng.uniform(-math.pi, math.pi, n)
+    heading = np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    params = PedestrianParams().social
+    full = _seen_standing_all_pairs(xy, speed, heading, FOV, params)
+    viewers = np.flatnonzero(rng.random(n) < 0.7)
+    standing, seen = seen_standing(xy, speed, heading, FOV, params, viewers)
+    assert np.array_equal(standing, np.flatnonzero(speed < params.standing_speed.value))
+    assert np.array_equal(seen, full[np.ix_(viewers, standing)])
+    assert not full[:, speed >= params.standing_speed.value].any()

@@ -142,19 +142,32 @@ class Locomotion:
             return self.robot_base_radius + p.robot_inflation.value
         return self.robot_base_radius
 
-    def _load(self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray) -> None:
+    def _load(
+        self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray | None
+    ) -> None:
+        """Write the agents' positions, velocities and (unless None) preferred velocities into
+        pyrvo (which takes [x, y] lists as it takes tuples)."""
         sim = self._sim
+        set_position, set_velocity = sim.set_agent_position, sim.set_agent_velocity
+        if pref is None:
+            for a, position, velocity in zip(
+                agents.tolist(), xy.tolist(), vel.tolist(), strict=True
+            ):
+                set_position(a, position)
+                set_velocity(a, velocity)
+            return
+        set_pref = sim.set_agent_pref_velocity
         rows = zip(agents.tolist(), xy.tolist(), vel.tolist(), pref.tolist(), strict=True)
         for a, position, velocity, preferred in rows:
-            sim.set_agent_position(a, tuple(position))
-            sim.set_agent_velocity(a, tuple(velocity))
-            sim.set_agent_pref_velocity(a, tuple(preferred))
+            set_position(a, position)
+            set_velocity(a, velocity)
+            set_pref(a, preferred)
 
     def _solve(self, agents: np.ndarray) -> np.ndarray:
         self._sim.do_step()
         get = self._sim.get_agent_velocity
-        velocities = [get(a) for a in agents.tolist()]
-        return np.array([(v.x, v.y) for v in velocities], dtype=float).reshape(len(agents), 2)
+        velocities = [get(a).to_tuple() for a in agents.tolist()]
+        return np.array(velocities, dtype=float).reshape(len(agents), 2)
 
     def step(
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray
@@ -162,11 +175,10 @@ class Locomotion:
         """One ORCA step: new collision-free velocities (n, 2) for `agents` at `xy` moving at
         `vel` and preferring `pref`. Positions are not advanced here (the caller integrates)."""
         sim = self._sim
-        sim.set_agent_position(self._robot, (float(self.robot_xy[0]), float(self.robot_xy[1])))
-        sim.set_agent_velocity(self._robot, (float(self.robot_vel[0]), float(self.robot_vel[1])))
-        sim.set_agent_pref_velocity(
-            self._robot, (float(self.robot_vel[0]), float(self.robot_vel[1]))
-        )
+        position, velocity = self.robot_xy.tolist(), self.robot_vel.tolist()
+        sim.set_agent_position(self._robot, position)
+        sim.set_agent_velocity(self._robot, velocity)
+        sim.set_agent_pref_velocity(self._robot, velocity)
         sim.set_agent_radius(self._robot, max(self.robot_radius_for(xy), 1e-3))
         self._load(agents, xy, vel, pref)
         return self._solve(agents)
@@ -175,11 +187,14 @@ class Locomotion:
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray
     ) -> np.ndarray:
         """The velocities the same step would give with the robot absent: the counterfactual
-        that attributes avoidance to the robot (ground truth only). Call after `step`; the next
-        `step` overwrites every agent it moves, so the simulation itself is unchanged."""
+        that attributes avoidance to the robot (ground truth only). Call right after `step`,
+        with its arguments; the next `step` overwrites every agent it moves, so the simulation
+        itself is unchanged. An ORCA step moves the agents and sets their velocities, never
+        their preferred velocities: those `step` wrote (`pref`) are still in place, so only
+        the positions and velocities are written again."""
         sim = self._sim
         sim.set_agent_position(self._robot, (-_PARK, -_PARK))
         sim.set_agent_velocity(self._robot, (0.0, 0.0))
         sim.set_agent_pref_velocity(self._robot, (0.0, 0.0))
-        self._load(agents, xy, vel, pref)
+        self._load(agents, xy, vel, None)
         return self._solve(agents)

@@ -269,6 +269,8 @@ def perceive_all(
         if wanted is not None and not wanted[k]:
             continue
         distance, my_speed = lengths[k], lengths[n + k]
+        if distance > view_range:  # out of range whatever the bearing (tested first: cheaper)
+            continue
         if my_speed >= 0.2:  # heading_of
             ux, uy = vx / my_speed, vy / my_speed
         else:
@@ -277,7 +279,7 @@ def perceive_all(
         r_u = rx * ux + ry * uy
         cos_b = r_u / distance if distance > 1e-9 else 1.0
         bearing = math.acos(max(-1.0, min(1.0, cos_b)))
-        if distance > view_range or bearing > fov:
+        if bearing > fov:
             continue
         wx, wy = gvx - vx, gvy - vy
         ww = wx * wx + wy * wy
