@@ -176,10 +176,13 @@ class Crowd:
         self.log[pid] = record
         return person
 
-    def _clear(self, points: np.ndarray) -> bool:
+    def _clear(self, points: np.ndarray, xy: np.ndarray | None = None) -> bool:
+        """Whether `points` (k, 2) are clear of everyone in the hall (at `xy`, when the caller
+        has their positions already)."""
         if not self._people:
             return True
-        xy = np.array([p.xy for p in self._people.values()])
+        if xy is None:
+            xy = np.array([p.xy for p in self._people.values()])
         d = np.linalg.norm(xy[None, :, :] - points[:, None, :], axis=2)
         return bool(np.all(d >= _SPAWN_CLEARANCE))
 
@@ -213,10 +216,17 @@ class Crowd:
             self._next_arrival += self.rng.exponential(1 / self._rate)
         # Groups wait at the door while it is crowded or the hall holds `capacity` people.
         waiting: deque[GroupArrival] = deque()
+        xy = None  # everyone's positions, gathered once until someone enters
         while self._queue:
             g = self._queue.popleft()
-            if self._room_for(len(g.traits)) and self._clear(g.starts):
+            if not self._room_for(len(g.traits)):
+                waiting.append(g)
+                continue
+            if xy is None and self._people:
+                xy = np.array([p.xy for p in self._people.values()])
+            if self._clear(g.starts, xy):
                 self._spawn_group(g, t, g.starts)
+                xy = None
             else:
                 waiting.append(g)
         self._queue = waiting
@@ -407,8 +417,8 @@ class Crowd:
         them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
         # Walkers who see the same standing people see the same focus: each set's once.
         focus: dict[bytes, tuple[int, np.ndarray]] = {}
-        for k, row in zip(walkers, seen, strict=True):
-            if not row.any():
+        for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
+            if not any_seen:
                 continue
             key = row.tobytes()
             if key not in focus:
@@ -507,6 +517,7 @@ class Crowd:
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read)."""
+        speeds: list[float] | None = None
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK:
@@ -514,13 +525,14 @@ class Crowd:
                 if leader is None:  # walking on, nobody to copy
                     continue
                 mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
-            v = vel[k]
+            if speeds is None:  # everyone's at once: np.hypot row by row gives the same floats
+                speeds = np.hypot(vel[:, 0], vel[:, 1]).tolist()
             p.mind.record.behaviour_trace.append(
                 BehaviourStep(
                     float(t),
                     mode.value,
                     following,
-                    float(np.hypot(*v)),
+                    speeds[k],
                     float(p.xy[0]),
                     float(p.xy[1]),
                     float(p.vel[0]),
