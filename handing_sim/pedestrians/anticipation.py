@@ -107,7 +107,7 @@ SMALL = 12
 # the (n, n) arrays' quadratically. Below, the tree and the bookkeeping of a pair list cost
 # more than the arrays (measured on random crowds in the 12 m x 8 m hall and at 0.3 people
 # per m^2: equal at about 26 walkers, the arrays twice as dear at 48).
-# Both give the same floats at any n (tests/test_neighbour_pairs.py).
+# Both give the same floats at any n (tests/test_large_crowd_paths.py).
 LARGE = 28
 
 

@@ -79,24 +79,39 @@ class _Roster:
     @classmethod
     def of(cls, people: list[_Person]) -> _Roster:
         n = len(people)
-        index = {p.pid: k for k, p in enumerate(people)}
+        pids = [p.pid for p in people]
+        index = {pid: k for k, pid in enumerate(pids)}
         partners = np.zeros((n, n), dtype=bool)
         for k, p in enumerate(people):
             if p.partner is not None and p.partner in index:
                 partners[k, index[p.partner]] = True
+        # Every person's constants in one array (one pass over the people, not one per
+        # column); each column copied out whole, C-contiguous as when built one by one.
+        table = np.array([_constants(p) for p in people], dtype=float).reshape(n, 8)
         return cls(
-            [p.pid for p in people],
+            pids,
             np.array([p.agent for p in people]),
-            np.array([p.traits.free_speed for p in people], dtype=float),
-            np.array([p.goal for p in people], dtype=float).reshape(n, 2),
+            table[:, 0].copy(),
+            table[:, 1:3].copy(),
             partners,
-            np.array([p.pid for p in people], dtype=np.int64),
-            np.array([p.traits.height for p in people], dtype=float),
-            np.array([p.body.shoulder_half for p in people], dtype=float),
-            np.array([p.body.shoulder_height for p in people], dtype=float),
-            np.array([p.body.arm_length for p in people], dtype=float),
-            np.array([p.body.wrist_height for p in people], dtype=float),
+            np.array(pids, dtype=np.int64),
+            *(table[:, k].copy() for k in range(3, 8)),
         )
+
+
+def _constants(p: _Person) -> tuple[float, ...]:
+    """The columns of `_Roster` that hold floats, for one person, in its fields' order."""
+    body, (gx, gy) = p.body, p.goal.tolist()
+    return (
+        p.traits.free_speed,
+        gx,
+        gy,
+        p.traits.height,
+        body.shoulder_half,
+        body.shoulder_height,
+        body.arm_length,
+        body.wrist_height,
+    )
 
 
 class Crowd:

@@ -10,7 +10,7 @@ controller or a strategy."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
@@ -115,6 +115,18 @@ class Percept:
     since_please_s: float  # time since I last heard "Please" (inf: never)
     giver_radius_m: float
     giver_is_robot: bool
+
+    @classmethod
+    def of(cls, values: tuple) -> Percept:
+        """`Percept(*values)` without the frozen dataclass's one `object.__setattr__` call per
+        field (23 of them, a third of `perceive_all`'s cost per person): the same attributes,
+        set at once in the fields' order."""
+        percept = object.__new__(cls)
+        percept.__dict__.update(zip(_PERCEPT_FIELDS, values, strict=True))
+        return percept
+
+
+_PERCEPT_FIELDS = tuple(f.name for f in fields(Percept))
 
 
 def heading_of(
@@ -338,5 +350,5 @@ def perceive_all(
         return out
     closest = np.hypot(*np.array(rel).T).tolist()
     for (k, before, after), c in zip(rows, closest, strict=True):
-        out[k] = Percept(t, *before, c, *after)
+        out[k] = Percept.of((t, *before, c, *after))
     return out

@@ -1,17 +1,20 @@
-"""The pair mechanisms over the pairs within range (a k-d tree's candidates) give the same floats
-as over all pairs: the anticipation's `_give_way_neighbours` against its (n, n) arrays on random
-crowds (partners, people standing, pairs exactly at the range), the candidate pairs against a
-brute-force search, and the row sums against numpy's sum over the (n, n, 2) axis, signed zeros
-included; social influence's sight lines toward the standing only against all pairs; and the
-counterfactual ORCA solve's shortcut. Compared byte for byte
+"""The crowd step's shortcuts for large crowds give the same floats as what they replace: the
+pair mechanisms over the pairs within range (a k-d tree's candidates) against all pairs (the
+anticipation's `_give_way_neighbours` against its (n, n) arrays on random crowds with partners,
+people standing and pairs exactly at the range; the candidate pairs against a brute-force
+search; the row sums against numpy's sum over the (n, n, 2) axis, signed zeros included; social
+influence's sight lines toward the standing only), the counterfactual ORCA solve that does not
+write the preferred velocities again, and the percepts' constructor. Compared byte for byte
 (np.array_equal takes -0.0 for 0.0)."""
 
 from __future__ import annotations
 
 import copy
 import math
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,6 +23,7 @@ from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_nei
 from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import PedestrianParams
+from handing_sim.pedestrians.percept import Percept
 from handing_sim.pedestrians.social import seen_standing
 
 FOV = math.radians(100.0)
@@ -183,3 +187,16 @@ def test_seen_standing_is_the_all_pairs_matrix_on_the_standing_columns(
     assert np.array_equal(standing, np.flatnonzero(speed < params.standing_speed.value))
     assert np.array_equal(seen, full[np.ix_(viewers, standing)])
     assert not full[:, speed >= params.standing_speed.value].any()
+
+
+@settings(max_examples=50, deadline=None)
+@given(values=st.tuples(*[st.floats(allow_nan=False)] * 23))
+def test_percept_of_is_the_dataclass_constructor(values: tuple) -> None:
+    """`Percept.of`, perceive_all's constructor without the frozen per-field calls, builds the
+    same percept: equal, the same attributes in the same order, still frozen."""
+    fast, plain = Percept.of(values), Percept(*values)
+    assert fast == plain and hash(fast) == hash(plain)
+    assert list(vars(fast).items()) == list(vars(plain).items())
+    assert replace(fast, t=1.0) == replace(plain, t=1.0)
+    with pytest.raises(FrozenInstanceError):
+        fast.t = 0.0  # type: ignore[misc]
