@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -57,6 +58,22 @@ class _Person:
     vel_history: deque = field(default_factory=lambda: deque(maxlen=8))
     deflection: float = 0.0  # m, running sideways displacement by avoidance of the giver
 
+    @cached_property
+    def constants(self) -> tuple[float, ...]:
+        """The columns of `_Roster` that hold floats, in its fields' order (a person's goal,
+        traits and body never change)."""
+        body, (gx, gy) = self.body, self.goal.tolist()
+        return (
+            self.traits.free_speed,
+            gx,
+            gy,
+            self.traits.height,
+            body.shoulder_half,
+            body.shoulder_height,
+            body.arm_length,
+            body.wrist_height,
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class _Roster:
@@ -87,7 +104,7 @@ class _Roster:
                 partners[k, index[p.partner]] = True
         # Every person's constants in one array (one pass over the people, not one per
         # column); each column copied out whole, C-contiguous as when built one by one.
-        table = np.array([_constants(p) for p in people], dtype=float).reshape(n, 8)
+        table = np.array([p.constants for p in people], dtype=float).reshape(n, 8)
         return cls(
             pids,
             np.array([p.agent for p in people]),
@@ -97,21 +114,6 @@ class _Roster:
             np.array(pids, dtype=np.int64),
             *(table[:, k].copy() for k in range(3, 8)),
         )
-
-
-def _constants(p: _Person) -> tuple[float, ...]:
-    """The columns of `_Roster` that hold floats, for one person, in its fields' order."""
-    body, (gx, gy) = p.body, p.goal.tolist()
-    return (
-        p.traits.free_speed,
-        gx,
-        gy,
-        p.traits.height,
-        body.shoulder_half,
-        body.shoulder_height,
-        body.arm_length,
-        body.wrist_height,
-    )
 
 
 class Crowd:

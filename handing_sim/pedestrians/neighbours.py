@@ -38,12 +38,15 @@ def row_sums(rows: np.ndarray, cols: np.ndarray, terms: np.ndarray, n: int) -> n
     out = np.zeros((n, 2))
     if len(rows) == 0:
         return out
+    m = len(rows)
     order = np.argsort(rows * n + cols)
     rows, terms = rows[order], terms[order]
     # The rank of each term within its row: terms of equal rank belong to different rows, so
     # each rank is one vectorised += over distinct rows.
-    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
-    rank = np.arange(len(rows)) - np.repeat(starts, np.diff(np.r_[starts, len(rows)]))
+    first = np.ones(m, dtype=bool)
+    np.not_equal(rows[1:], rows[:-1], out=first[1:])
+    starts = np.flatnonzero(first)
+    rank = np.arange(m) - np.repeat(starts, np.diff(np.append(starts, m)))
     for k in range(int(rank.max()) + 1):
         at = rank == k
         out[rows[at]] += terms[at]
