@@ -13,8 +13,9 @@ by its share of the missing distance: dv_i = -r/|r| (threshold - MPD) / max(tau*
 The walker who would pass second, the one whose closest point lies behind the other's along
 the pair's mean heading, takes the larger share (Olivier et al. 2013: the one giving way
 contributes more); for it, away from the other means slower and behind, for the first faster
-and ahead. ORCA then resolves what is left. Everything is vectorised over pairs: n walkers cost
-one (n, n) pass."""
+and ahead. ORCA then resolves what is left. Everything is vectorised over pairs: a few dozen
+walkers cost one (n, n) pass, a larger crowd one pass over the pairs within `range` of each
+other (found by a k-d tree, handing_sim.pedestrians.neighbours), so about n at a given density."""
 
 from __future__ import annotations
 

@@ -1,10 +1,9 @@
-"""Who is near whom: the candidate pairs of the pair mechanisms (docs/model.md section 5).
+"""Who is near whom: the candidate pairs of a pair mechanism (docs/model.md section 5).
 
-A pair mechanism bounded by a range (anticipation within its `range`, social influence within
-its perception range) couples nobody farther apart than that. In a crowd of a few dozen people
-or more, the pairs within range are a small share of all n^2 at a given density, and a k-d tree
-(scipy.spatial.cKDTree) finds them in about n log n, so the mechanisms cost about linearly in
-people."""
+A pair mechanism bounded by a range (the anticipation within its `range`) couples nobody farther
+apart than that. In a crowd of a few dozen people or more, the pairs within range are a small
+share of all n^2 at a given density, and a k-d tree (scipy.spatial.cKDTree) finds them in about
+n log n, so the mechanism costs about linearly in people."""
 
 from __future__ import annotations
 
