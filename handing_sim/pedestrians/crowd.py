@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -57,6 +58,22 @@ class _Person:
     vel_history: deque = field(default_factory=lambda: deque(maxlen=8))
     deflection: float = 0.0  # m, running sideways displacement by avoidance of the giver
 
+    @cached_property
+    def constants(self) -> tuple[float, ...]:
+        """The columns of `_Roster` that hold floats, in its fields' order (a person's goal,
+        traits and body never change)."""
+        body, (gx, gy) = self.body, self.goal.tolist()
+        return (
+            self.traits.free_speed,
+            gx,
+            gy,
+            self.traits.height,
+            body.shoulder_half,
+            body.shoulder_height,
+            body.arm_length,
+            body.wrist_height,
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class _Roster:
@@ -79,23 +96,23 @@ class _Roster:
     @classmethod
     def of(cls, people: list[_Person]) -> _Roster:
         n = len(people)
-        index = {p.pid: k for k, p in enumerate(people)}
+        pids = [p.pid for p in people]
+        index = {pid: k for k, pid in enumerate(pids)}
         partners = np.zeros((n, n), dtype=bool)
         for k, p in enumerate(people):
             if p.partner is not None and p.partner in index:
                 partners[k, index[p.partner]] = True
+        # Every person's constants in one array (one pass over the people, not one per
+        # column); each column copied out whole, C-contiguous as when built one by one.
+        table = np.array([p.constants for p in people], dtype=float).reshape(n, 8)
         return cls(
-            [p.pid for p in people],
+            pids,
             np.array([p.agent for p in people]),
-            np.array([p.traits.free_speed for p in people], dtype=float),
-            np.array([p.goal for p in people], dtype=float).reshape(n, 2),
+            table[:, 0].copy(),
+            table[:, 1:3].copy(),
             partners,
-            np.array([p.pid for p in people], dtype=np.int64),
-            np.array([p.traits.height for p in people], dtype=float),
-            np.array([p.body.shoulder_half for p in people], dtype=float),
-            np.array([p.body.shoulder_height for p in people], dtype=float),
-            np.array([p.body.arm_length for p in people], dtype=float),
-            np.array([p.body.wrist_height for p in people], dtype=float),
+            np.array(pids, dtype=np.int64),
+            *(table[:, k].copy() for k in range(3, 8)),
         )
 
 
@@ -176,10 +193,13 @@ class Crowd:
         self.log[pid] = record
         return person
 
-    def _clear(self, points: np.ndarray) -> bool:
+    def _clear(self, points: np.ndarray, xy: np.ndarray | None = None) -> bool:
+        """Whether `points` (k, 2) are clear of everyone in the hall (at `xy`, when the caller
+        has their positions already)."""
         if not self._people:
             return True
-        xy = np.array([p.xy for p in self._people.values()])
+        if xy is None:
+            xy = np.array([p.xy for p in self._people.values()])
         d = np.linalg.norm(xy[None, :, :] - points[:, None, :], axis=2)
         return bool(np.all(d >= _SPAWN_CLEARANCE))
 
@@ -213,10 +233,17 @@ class Crowd:
             self._next_arrival += self.rng.exponential(1 / self._rate)
         # Groups wait at the door while it is crowded or the hall holds `capacity` people.
         waiting: deque[GroupArrival] = deque()
+        xy = None  # everyone's positions, gathered once until someone enters
         while self._queue:
             g = self._queue.popleft()
-            if self._room_for(len(g.traits)) and self._clear(g.starts):
+            if not self._room_for(len(g.traits)):
+                waiting.append(g)
+                continue
+            if xy is None and self._people:
+                xy = np.array([p.xy for p in self._people.values()])
+            if self._clear(g.starts, xy):
                 self._spawn_group(g, t, g.starts)
+                xy = None
             else:
                 waiting.append(g)
         self._queue = waiting
@@ -395,19 +422,25 @@ class Crowd:
             if p.mind.intent is not intents[k] and p.mind.intent.mode is Mode.WALK:
                 intents[k] = p.mind.intent
         speed = np.hypot(vel[:, 0], vel[:, 1])
-        standing = speed < sp.standing_speed.value
-        if not standing.any():
+        standing = (speed < sp.standing_speed.value).tolist()
+        if not any(standing):
             return
-        walkers = [k for k, p in enumerate(people) if p.mind.may_look and not standing[k]]
+        walkers = [k for k, p in enumerate(people) if not standing[k] and p.mind.may_look]
         if not walkers:
             return
         facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
-        seen = seen_standing(xy, speed, heading, self.params.perception.fov_half_angle.value, sp)
-        for k in walkers:
-            if not seen[k].any():
+        fov = self.params.perception.fov_half_angle.value
+        them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
+        # Walkers who see the same standing people see the same focus: each set's once.
+        focus: dict[bytes, tuple[int, np.ndarray]] = {}
+        for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
+            if not any_seen:
                 continue
-            n, point = common_focus(xy[seen[k]], facing[seen[k]], sp.gaze_tolerance.value)
+            key = row.tobytes()
+            if key not in focus:
+                focus[key] = common_focus(xy[them[row]], facing[them[row]], sp.gaze_tolerance.value)
+            n, point = focus[key]
             h = look_hazard(n, sp)
             mind = people[k].mind
             if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
@@ -501,6 +534,7 @@ class Crowd:
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read)."""
+        speeds: list[float] | None = None
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK:
@@ -508,13 +542,14 @@ class Crowd:
                 if leader is None:  # walking on, nobody to copy
                     continue
                 mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
-            v = vel[k]
+            if speeds is None:  # everyone's at once: np.hypot row by row gives the same floats
+                speeds = np.hypot(vel[:, 0], vel[:, 1]).tolist()
             p.mind.record.behaviour_trace.append(
                 BehaviourStep(
                     float(t),
                     mode.value,
                     following,
-                    float(np.hypot(*v)),
+                    speeds[k],
                     float(p.xy[0]),
                     float(p.xy[1]),
                     float(p.vel[0]),
