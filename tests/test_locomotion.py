@@ -3,6 +3,8 @@ geometry, agent recycling and bitwise determinism."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -155,3 +157,33 @@ def test_same_seed_bitwise_identical():
     a, b = _trajectory(11), _trajectory(11)
     assert a.shape == b.shape and np.array_equal(a, b)
     assert not np.array_equal(a[: min(len(a), 500)], _trajectory(12)[: min(len(a), 500)])
+
+
+def _tied_steps(loco: Locomotion, agents: np.ndarray, seed: int, renew: bool) -> int:
+    """Steps (of 30) in which a copy of `loco` chose other velocities than `loco` itself, for
+    people on a 0.5 m grid (so that many neighbours tie at exactly equal distances) who swap
+    places between steps (so that RVO2's k-d tree reorders its agents)."""
+    rng = np.random.default_rng(seed)
+    grid = np.array([[x, y] for x in np.arange(-2.0, 2.0, 0.5) for y in np.arange(-1.0, 1.5, 0.5)])
+    apart = 0
+    for _ in range(30):
+        xy = grid[rng.permutation(len(grid))]
+        vel, pref = rng.normal(size=(2, len(grid), 2)) * np.array([0.3, 0.5])[:, None, None]
+        if renew:
+            loco.renew()
+        twin = copy.deepcopy(loco)
+        apart += not np.array_equal(
+            loco.step(agents, xy, vel, pref), twin.step(agents, xy, vel, pref)
+        )
+    return apart
+
+
+def test_a_renewed_simulator_steps_as_its_copy_through_ties():
+    # A trial renews its crowd at the end of its prefix (TrialSession.start) so that the
+    # condition that ran the prefix and the one that copied it step alike; without the renewal
+    # RVO2's reordered k-d tree decides ties between equally distant neighbours otherwise.
+    loco = Locomotion(Geometry(), PedestrianParams().locomotion)
+    agents = np.array([loco.add(np.zeros(2), 0.22, 1.5) for _ in range(40)])
+    loco.set_robot(np.array([-9.0, -9.0]), np.zeros(2), 0.3)
+    assert _tied_steps(loco, agents, seed=1, renew=True) == 0
+    assert _tied_steps(loco, agents, seed=1, renew=False) > 0  # the ties the renewal settles

@@ -800,3 +800,8 @@ class Crowd:
         """No more arrivals (scripted scenes)."""
         self._rate = 0.0
         self._next_arrival = math.inf
+
+    def renew(self) -> None:
+        """Rebuild the ORCA simulator as a copy of this crowd would have it (`Locomotion.renew`),
+        so that this crowd and any copy taken from now on step alike, bit for bit."""
+        self._loco.renew()

@@ -12,8 +12,9 @@ and not while it stands or moves away, so that a robot standing 0.7 m beside a p
 pyrvo computes in float32 and cannot remove agents: we keep positions in float64 ourselves,
 write them into pyrvo before every step, and park freed agents far away for reuse. Nor can it
 be copied; `copy.deepcopy` of a Locomotion rebuilds the simulator, agent by agent in the same
-order, which is all the state RVO2 carries from one step to the next (its k-d trees and ORCA
-lines are rebuilt at every step), so the copy steps the same as the original, bit for bit. Neighbour
+order. RVO2 rebuilds its k-d trees and ORCA lines at every step but keeps the order of the
+tree's agent list, which decides between neighbours at exactly equal distances: a copy steps
+as the original only once the original is rebuilt the same way (`renew`). Neighbour
 search is RVO2's k-d tree, so the cost grows about linearly with the number of agents at a
 fixed density."""
 
@@ -79,7 +80,22 @@ class Locomotion:
         for name, value in vars(self).items():
             if name != "_sim":
                 setattr(clone, name, copy.deepcopy(value, memo))
-        old, sim = self._sim, clone._new_sim()
+        clone._sim = self._rebuilt_sim()
+        return clone
+
+    def renew(self) -> None:
+        """Rebuild the simulator from its agents in index order, as `copy.deepcopy` builds a
+        copy's. RVO2 keeps one thing besides its agents from step to step: the order of its k-d
+        tree's agent list, which each build reorders in place. Neighbours at exactly equal
+        distances (float32) are taken in that order, so a copy and its original can step apart
+        when such ties occur; after `renew` they step alike. A trial renews its crowd where
+        another condition may take a copy of it (TrialSession.start), so that a trial run from
+        a shared prefix and one run alone are the same."""
+        self._sim = self._rebuilt_sim()
+
+    def _rebuilt_sim(self) -> Any:
+        """A new simulator holding this one's agents, added in index order."""
+        old, sim = self._sim, self._new_sim()
         for a in range(old.get_num_agents()):
             pos = old.get_agent_position(a)
             if sim.add_agent((pos.x, pos.y)) != a:  # RVO2 numbers agents in order of adding
@@ -93,8 +109,7 @@ class Locomotion:
             sim.set_agent_max_neighbors(a, old.get_agent_max_neighbors(a))
             sim.set_agent_time_horizon(a, old.get_agent_time_horizon(a))
             sim.set_agent_time_horizon_obst(a, old.get_agent_time_horizon_obst(a))
-        clone._sim = sim
-        return clone
+        return sim
 
     def add(self, xy: np.ndarray, radius: float, max_speed: float) -> int:
         """An agent at `xy` (reusing a parked one when possible); returns its handle."""

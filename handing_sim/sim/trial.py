@@ -221,6 +221,7 @@ class TrialSession:
         if prefixes is None:
             self.warm_up()
             self.pick_up(pickup_s)
+            self._renew_crowd()
             return
         world, actuators = self.world, self.actuators
         shared = (self.scenario, self.params, world.geometry)
@@ -237,11 +238,21 @@ class TrialSession:
         prefix = prefixes.get(shared, values)
         if prefix is not None:
             self.resume(prefix)
+            self._renew_crowd()
             return
         self._tracker_inputs = []
         self.warm_up()
         self.pick_up(pickup_s)
         prefixes.put(shared, values, self.prefix())
+        self._renew_crowd()
+
+    def _renew_crowd(self) -> None:
+        """The crowd's hidden solver state made what a copy of it would hold (`Crowd.renew`),
+        at the end of the prefix whichever way the prefix was had: a trial then gives the same
+        floats alone, from its own prefix or from another condition's, whoever ran it."""
+        renew = getattr(self.crowd, "renew", None)  # models without hidden state have none
+        if renew is not None:
+            renew()
 
     def prefix(self) -> TrialPrefix:
         """The trial so far, for another condition of the same trial to start from (`resume`).
