@@ -61,12 +61,12 @@ def planned_points(controller: _Source) -> tuple[np.ndarray, np.ndarray]:
     formation controller (or the plan) when the controller has one."""
     g = controller.timeline.g_ready
     if g is None or controller.target_track_id is None:
-        return np.full(2, np.nan), np.full(2, np.nan)
+        return _NAN2, _NAN2  # read-only, as the pick-up steps' rows
     formation = getattr(controller, "formation", None)
     wp = getattr(formation, "waypoint", None)
     if wp is None:
         wp = getattr(getattr(controller, "plan", None), "waypoint", None)
-    wp = np.full(2, np.nan) if wp is None else np.asarray(wp, dtype=float)
+    wp = _NAN2 if wp is None else np.asarray(wp, dtype=float)
     return np.asarray(g, dtype=float), wp
 
 

@@ -42,6 +42,14 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _nan_array(shape: tuple[int, ...]) -> np.ndarray:
+    """np.full(shape, np.nan) without np.full's Python-level wrapper (half its cost on the
+    few-element arrays of a control step)."""
+    out = np.empty(shape)
+    out.fill(np.nan)
+    return out
+
+
 def g_ready(
     p_ready: np.ndarray,
     heading: np.ndarray,
@@ -227,7 +235,7 @@ def candidate_grid(
     # P_ready must lie on the floor, so times after every pedestrian has left the floor's
     # rectangle are infeasible: drop them from the grid (exact; it only saves work).
     grid_t = grid_t[grid_t <= _last_time_on_floor(positions, velocities, geometry) + 1e-9]
-    extra = np.full(n, np.nan) if extra_time is None else np.asarray(extra_time, dtype=float)
+    extra = _nan_array((n,)) if extra_time is None else np.asarray(extra_time, dtype=float)
     times = np.concatenate([np.broadcast_to(grid_t, (n, grid_t.size)), extra[:, None]], axis=1)
     # eq. 7: EP_i(t) = P_i + v_i t, as contiguous coordinate arrays (n, m)
     px = positions[:, 0, None] + velocities[:, 0, None] * times
@@ -281,7 +289,8 @@ def candidate_grid(
     t3 = times[:, :, None]
     # The plan being driven (the extra column) keeps `keep_tolerance_factor`; every new
     # candidate needs the full TimeToleranceFactor.
-    factor = np.full(times.shape, params.time_tolerance_factor)[:, :, None]
+    factor = np.empty((*times.shape, 1))
+    factor.fill(params.time_tolerance_factor)
     if previous_id is not None:
         factor[ids == previous_id, -1] = params.keep_tolerance_factor
     feasible = (
@@ -437,7 +446,7 @@ class TargetDecider:
         """Unit directions of motion (n, 2): from the velocity when the track moves faster than
         `min_speed`, else the last direction seen for that track, else NaN."""
         # Plain floats, track by track (the same operations as row_norms and the division).
-        out = np.full((len(ids), 2), np.nan)
+        out = _nan_array((len(ids), 2))
         least = max(self.params.min_speed, _EPS)
         for k, (tid, (vx, vy)) in enumerate(zip(ids.tolist(), velocities.tolist(), strict=True)):
             speed = math.sqrt(vx * vx + vy * vy)
