@@ -112,25 +112,24 @@ class PeopleTracker:
         due = [(times[k], xy[k]) for k in self.due_times(times)]
         if not due:
             return
+        if not len(person_ids):
+            # Nobody on the floor: each sample only moves the clock on and ends the tracks it
+            # outlives (draws for no people take nothing from the random stream).
+            for t, _ in due:
+                self._sampled(t)
+            return
         cfg = self.config
-        period = cfg.sample_period
         ids = np.asarray(person_ids, dtype=np.int64)
         n = len(ids)
         points = np.concatenate([np.asarray(p, dtype=float).reshape(n, 2) for _, p in due])
         heights = np.asarray(heights, dtype=float)
-        if n:
-            covered = self.geometry.walkable(points, cfg.edge_margin).reshape(len(due), n)
-        else:
-            covered = np.zeros((len(due), 0), dtype=bool)
+        covered = self.geometry.walkable(points, cfg.edge_margin).reshape(len(due), n)
         id_list, height_list = ids.tolist(), heights.tolist()
         sigma, h_sigma, dropout = cfg.position_sigma, cfg.height_sigma, cfg.dropout
-        window, timeout = cfg.velocity_window, cfg.lost_timeout
+        window = cfg.velocity_window
         rng, tracks, owner = self.rng, self._tracks, self._owner
         measured = points.reshape(len(due), n, 2).tolist()
         for (t, _), xy_now, cover in zip(due, measured, covered.tolist(), strict=True):
-            self._next_sample = (
-                t + period if self._next_sample == -math.inf else max(self._next_sample + period, t)
-            )
             # Draw every random number for every person, detected or not, so that one person's
             # coverage never changes the noise another person gets.
             uniform = rng.random(n).tolist()
@@ -154,8 +153,16 @@ class PeopleTracker:
                 tr.height_n += 1
                 while samples and samples[0][0] < horizon:
                     samples.popleft()
-            for pid in [q for q, tr in tracks.items() if t - tr.samples[-1][0] > timeout]:
-                del tracks[pid]
+            self._sampled(t)
+
+    def _sampled(self, t: float) -> None:
+        """After the sample at `t`: the next one's time, and the tracks it left without a
+        detection for longer than `lost_timeout` dropped."""
+        upcoming = self._next_sample
+        period, timeout, tracks = self.config.sample_period, self.config.lost_timeout, self._tracks
+        self._next_sample = t + period if upcoming == -math.inf else max(upcoming + period, t)
+        for pid in [q for q, tr in tracks.items() if t - tr.samples[-1][0] > timeout]:
+            del tracks[pid]
 
     def frame(self, t: float) -> TrackFrame:
         """The live tracks at time `t`, in ascending id order."""
