@@ -104,6 +104,9 @@ class FrontalController(FrontalPursuitController):
         super().reset(geometry, home_pose, rng)
         self._on_path = False
         self.meeting: np.ndarray | None = None  # the path point headed for (None: pursuit)
+        # The meeting point's candidate times, one per control period up to the horizon.
+        step = self.params.control_period_s
+        self._path_times = np.arange(1, round(self.params.decider.horizon_s / step) + 1) * step
 
     def _clear_target(self) -> None:
         super()._clear_target()
@@ -157,9 +160,8 @@ class FrontalController(FrontalPursuitController):
         The robot's time is the paper's EstimatedTime at maximum speeds (turn toward the point,
         drive there, turn to face the target) times TimeToleranceFactor, as in eq. 3."""
         fp, dp, kin = self.params.frontal, self.params.decider, self.kin
-        step = self.params.control_period_s
-        times = np.arange(1, round(dp.horizon_s / step) + 1) * step
-        points = pos + np.outer(times * speed, u)
+        times = self._path_times
+        points = pos + path_offsets(times, speed, u)
         rel = points - state.pose[:2]
         dist = np.hypot(rel[:, 0], rel[:, 1])
         toward = np.arctan2(rel[:, 1], rel[:, 0])
@@ -172,3 +174,9 @@ class FrontalController(FrontalPursuitController):
         )
         hits = np.flatnonzero(ok)
         return points[hits[0]] if hits.size else None
+
+
+def path_offsets(times: np.ndarray, speed: float, u: np.ndarray) -> np.ndarray:
+    """np.outer(times * speed, u), the path's offsets (m, 2) at `times`, as the one multiply
+    np.outer makes, without its Python-level wrapper."""
+    return (times * speed)[:, None] * u[None, :]
