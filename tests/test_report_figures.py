@@ -21,7 +21,9 @@ UNIT = re.compile(r"\((m|s|m/s|count|received / trials|0 rest, 1 out)[;)]|\(s; "
 
 @pytest.fixture
 def figures(monkeypatch):
-    """The figures saved during a test, still open."""
+    """The figures saved during a test, still open (all drawn in this process, which the
+    figures' helper process would otherwise share: see the test that they draw the same)."""
+    monkeypatch.setattr(report, "_figure_helper", lambda: None)
     saved: list[matplotlib.figure.Figure] = []
     original = matplotlib.figure.Figure.savefig
 
@@ -110,6 +112,33 @@ def _check_labelled(fig):
         assert ax.get_xlabel() or ax.get_shared_x_axes().get_siblings(ax) != [ax]
         assert ax.get_ylabel(), f"axis without a y label in {fig}"
         assert ax.get_legend() is not None, f"marks without a legend: {ax.get_title()!r}"
+
+
+def test_the_figures_helper_process_draws_what_this_process_draws(folder, tmp_path, monkeypatch):
+    """The summary's figures drawn in a forked helper process beside the trajectories are the
+    same files, byte for byte, as all three drawn here one after another."""
+    import shutil
+
+    geometry = scenario.load().scenario.hall
+    alone = tmp_path / "alone"
+    shutil.copytree(folder, alone)
+    report.write_figures(folder, _summary(), _rows(), geometry)
+    with monkeypatch.context() as m:
+        m.setattr(report, "_figure_helper", lambda: None)
+        report.write_figures(alone, _summary(), _rows(), geometry)
+    for name in ("success.png", "reactions.png", "trajectories.png"):
+        assert (folder / name).read_bytes() == (alone / name).read_bytes(), name
+
+
+def test_a_failure_in_the_figures_helper_process_is_raised_here(folder):
+    """What the helper process raises (here: a summary without its intervals, which only the
+    success figure reads) reaches the caller, and the trajectories are drawn all the same."""
+    geometry = scenario.load().scenario.hall
+    summary = _summary()
+    del summary["conditions"]["frontal"]["ci95"]
+    with pytest.raises(KeyError, match="ci95"):
+        report.write_figures(folder, summary, _rows(), geometry)
+    assert (folder / "trajectories.png").is_file()
 
 
 def test_condition_order_is_the_run_order():

@@ -26,6 +26,12 @@ def _plt():
     return plt
 
 
+def preload() -> None:
+    """Import what the figures need (matplotlib and its headless backend) ahead of the first
+    figure (an experiment does it in a thread while its trials run: `studies.background`)."""
+    _plt()
+
+
 def condition_order(summary: dict[str, Any], rows: list[dict[str, Any]] = ()) -> list[str]:
     """The conditions in the order they were run (the tested pair first, as the table shows
     them), then any other condition of the records: the order of every figure and table."""
@@ -285,11 +291,48 @@ def timeline_figure(record: dict[str, Any], arrays: dict[str, np.ndarray], path:
 def write_figures(
     out: Path, summary: dict[str, Any], rows: list[dict[str, Any]], geometry: Geometry
 ) -> None:
+    """The folder's three figures. Where processes fork, the summary's two are drawn in a
+    child process while this one draws the trajectories (matplotlib draws in one thread, so
+    on two cores the three then take the time of the slowest instead of their sum); what the
+    child raises is raised here, and a child that dies leaves its figures to this process."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    def trajectories() -> None:
+        trajectories_figure(
+            out, rows, geometry, out / "trajectories.png", order=condition_order(summary, rows)
+        )
+
+    helper = _figure_helper()
+    if helper is None:
+        summary_figures(summary, out)
+        trajectories()
+        return
+    with helper:
+        drawn = helper.submit(summary_figures, summary, out)
+        trajectories()
+        try:
+            drawn.result()
+        except BrokenProcessPool:
+            summary_figures(summary, out)
+
+
+def summary_figures(summary: dict[str, Any], out: Path) -> None:
+    """success.png and reactions.png, the figures of the summary alone."""
     success_figure(summary, out / "success.png")
     reactions_figure(summary, out / "reactions.png")
-    trajectories_figure(
-        out, rows, geometry, out / "trajectories.png", order=condition_order(summary, rows)
-    )
+
+
+def _figure_helper() -> Any:
+    """A one-process pool forked from this process (the child inherits matplotlib when this
+    process has loaded it), or None on one core or where processes are not forked."""
+    import multiprocessing
+    import os
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    if not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2:
+        return None
+    return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
 
 
 def _cell(x: Any) -> str:

@@ -8,9 +8,24 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from scipy import stats
+
+
+def _scipy_stats() -> Any:
+    """scipy.stats, imported on first use: its import (most of a second) would otherwise come
+    before an experiment's first trial, while only the summary after its last one needs it
+    (docs/performance.md)."""
+    from scipy import stats
+
+    return stats
+
+
+def preload() -> None:
+    """Import what this module's functions need, ahead of their first call (an experiment does
+    it in a thread while its trials run: `studies.background`)."""
+    _scipy_stats()
 
 
 @dataclass(frozen=True)
@@ -48,6 +63,7 @@ def compare_proportions(k1: int, n1: int, k2: int, n2: int) -> ProportionTest:
     table = np.array([[k1, n1 - k1], [k2, n2 - k2]], dtype=float)
     if (table.sum(axis=0) == 0).any() or (table.sum(axis=1) == 0).any():
         return ProportionTest(0.0, 1.0, 0.0, 0.0)
+    stats = _scipy_stats()
     chi2, p, _, _ = stats.chi2_contingency(table, correction=True)
     raw, _, _, _ = stats.chi2_contingency(table, correction=False)
     sign = 1.0 if k1 / n1 >= k2 / n2 else -1.0
@@ -63,7 +79,9 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
         return (0.0, 1.0)
     if not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
-    result = stats.binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
+    result = (
+        _scipy_stats().binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
+    )
     return (float(result.low), float(result.high))
 
 
@@ -89,4 +107,4 @@ def cohen_kappa(labels_a: Sequence[str], labels_b: Sequence[str]) -> float:
 
 def binomial_log_likelihood(k: int, n: int, p: float) -> float:
     """log P(k | n, p) of a binomial count (the calibration objective's term)."""
-    return float(stats.binom.logpmf(k, n, min(max(p, 1e-9), 1 - 1e-9)))
+    return float(_scipy_stats().binom.logpmf(k, n, min(max(p, 1e-9), 1 - 1e-9)))

@@ -9,11 +9,12 @@ import hashlib
 import json
 import math
 import subprocess
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from handing_sim import __version__
+from handing_sim.analysis import stats
 from handing_sim.analysis.stats import cohen_kappa, compare_proportions, wilson_interval
 from handing_sim.core import results_folder
 from handing_sim.core.errors import UserError
@@ -21,6 +22,7 @@ from handing_sim.core.reactions import REACTIONS, Reaction
 from handing_sim.core.records import Status
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import MAX_TRIALS_PER_CONDITION, LoadedScenario, Scenario
+from handing_sim.studies import background
 from handing_sim.studies.batch import ResultsFile, Task, run_tasks, save_recording
 
 PACKAGES = results_folder.PACKAGES
@@ -256,11 +258,50 @@ def run_experiment(
     params: PedestrianParams | None = None,
     progress: bool = True,
     pedestrian_model: str | None = None,
+    preload: Sequence[Callable[[], object]] = (),
 ) -> dict[str, Any]:
     """Run (or resume) the experiment into `out`; returns the summary (also written). The
     folder is locked while the run writes into it, and its records are validated first
     (`core.results_folder`). `pedestrian_model`: a registered name or "package.module:Factory"
-    in place of the scenario's [pedestrians] model (docs/pedestrian_models.md)."""
+    in place of the scenario's [pedestrians] model (docs/pedestrian_models.md). `preload`:
+    what the caller needs after the run (imports, such as `analysis.report.preload`), done in
+    a thread of this process while worker processes run the trials."""
+    return run_experiment_rows(
+        loaded,
+        conditions,
+        trials_per_condition,
+        seed,
+        out,
+        workers=workers,
+        backend=backend,
+        address=address,
+        save_trajectories=save_trajectories,
+        params=params,
+        progress=progress,
+        pedestrian_model=pedestrian_model,
+        preload=preload,
+    )[0]
+
+
+def run_experiment_rows(
+    loaded: LoadedScenario,
+    conditions: Sequence[str],
+    trials_per_condition: int,
+    seed: int,
+    out: Path,
+    workers: int = 2,
+    backend: str = "process",
+    address: str | None = None,
+    save_trajectories: bool | None = None,
+    params: PedestrianParams | None = None,
+    progress: bool = True,
+    pedestrian_model: str | None = None,
+    preload: Sequence[Callable[[], object]] = (),
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """`run_experiment`, returning besides the summary every record of the folder as
+    `analysis.report.load_rows` reads them (validated, one per condition and trial), from the
+    same reading of trials.jsonl as the summary's, so that a caller drawing the figures need
+    not read the file again."""
     if pedestrian_model is not None:
         from handing_sim.sim.trial import with_pedestrian_model  # MuJoCo loads on first use
 
@@ -283,6 +324,7 @@ def run_experiment(
             save_trajectories,
             params,
             progress,
+            preload,
         )
 
 
@@ -298,7 +340,8 @@ def _run_locked(
     save_trajectories: bool | None,
     params: PedestrianParams | None,
     progress: bool,
-) -> dict[str, Any]:
+    preload: Sequence[Callable[[], object]],
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     results_folder.check_links(out)
     results = ResultsFile(out)
     done = results.done()
@@ -326,10 +369,16 @@ def _run_locked(
             desc="experiment",
             dynamic_ncols=True,
         )
+    # The summary's and the caller's imports, in a thread once the first record is in: by then
+    # the workers have been forked (never fork beside a running import: `studies.background`).
+    # In the serial backend the trials run in this process, which has no time to spare.
+    loaders = [] if backend == "serial" else [stats.preload, *preload]
     try:
         for task, record, arrays in run_tasks(
             todo, loaded.scenario, seed, params, backend, workers, address
         ):
+            background.start(loaders)
+            loaders = []
             if save_trajectories and arrays is not None:
                 save_recording(out, task, arrays)
             results.append(record)
@@ -342,8 +391,9 @@ def _run_locked(
     finally:
         if bar is not None:
             bar.close()
-    rows = [r for key, r in results.done().items() if in_run(key)]
+    everything = results.done()
+    rows = [r for key, r in everything.items() if in_run(key)]
     summary = summarize(rows, conditions, loaded, seed)
     results_folder.write_json(out, "summary.json", summary)
     results_folder.write_text(out, "scenario.toml", loaded.text)
-    return summary
+    return summary, list(everything.values())

@@ -198,7 +198,7 @@ def schedule(
 ) -> Iterator[tuple[Task, dict, Any]]:
     """Run `tasks` on `pool`, yielding each trial's result as it finishes. Each job (the
     conditions of one trial) goes to one worker, and a worker gets its next job when it has
-    finished one (a few ms of waiting, against jobs of seconds; a second job queued on a worker
+    finished one (a ms of waiting, against jobs of seconds; a second job queued on a worker
     would leave the other idle at the end). When a worker dies, the trial it was running is
     reported failed (and retried by the caller); the ones queued behind it never started and go
     to the next free worker."""
@@ -239,8 +239,10 @@ def schedule(
                         feed(other)
                     continue
                 worker.tasks.remove(task)
-                yield result
+                # The worker's next job before this result is handed on: writing the record
+                # and its tracks takes the caller a few ms, which the worker would spend idle.
                 feed(worker)
+                yield result
     except BaseException:
         # Ctrl-C or a closed generator: queued trials are dropped; the ones running finish
         # (their records are lost, they run again on resume).

@@ -1,0 +1,51 @@
+"""Work a batch's parent process does in a thread while its workers run trials.
+
+The parent of a process batch waits for records most of the time, and what it needs only after
+the last trial (scipy.stats for the summary's tests, matplotlib for the figures: together more
+than a second of imports) would otherwise run after the trials, on the command's critical path.
+`start` runs such loaders in a daemon thread of this process; whoever needs the module then
+imports it as usual and, if the thread is still importing it, waits for that import (Python's
+module locks) instead of repeating it (docs/performance.md).
+
+A process is never forked while the thread runs: `wait` is registered to run before every
+`os.fork` (a worker restarted after a crash, the figures' helper process), because a child forked
+while another thread holds an import lock could wait on that lock for ever."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+from collections.abc import Callable, Iterable
+
+_threads: list[threading.Thread] = []
+
+
+def start(loaders: Iterable[Callable[[], object]]) -> None:
+    """Call each of `loaders` in turn in a daemon thread of this process."""
+    todo = list(loaders)
+    if not todo:
+        return
+
+    def run() -> None:
+        for load in todo:
+            # A loader that fails here fails again, with its real traceback, where the
+            # foreground imports the module; the thread only spares that import's time.
+            with contextlib.suppress(Exception):
+                load()
+
+    thread = threading.Thread(target=run, daemon=True, name="background-imports")
+    _threads.append(thread)
+    thread.start()
+
+
+def wait() -> None:
+    """Return when every thread `start` made has finished."""
+    while _threads:
+        thread = _threads.pop()
+        if thread is not threading.current_thread():
+            thread.join()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=wait)
