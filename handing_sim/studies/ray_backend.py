@@ -64,7 +64,8 @@ def run_ray(
 
     try:
         init_ref = ray.put(init)
-        yield from schedule(tasks, [RayWorker(init) for _ in range(max(1, workers))], attempt)
+        pool = [RayWorker(init) for _ in range(max(1, workers))]
+        yield from schedule(tasks, pool, attempt, steal=True)
     finally:
         if started_here:
             ray.shutdown()

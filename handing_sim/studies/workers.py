@@ -194,28 +194,47 @@ class Worker:
 
 
 def schedule(
-    tasks: Iterable[Task], pool: list[Worker], attempt: int
+    tasks: Iterable[Task], pool: list[Worker], attempt: int, steal: bool = False
 ) -> Iterator[tuple[Task, dict, Any]]:
     """Run `tasks` on `pool`, yielding each trial's result as it finishes. Each job (the
-    conditions of one trial) goes to one worker, and a worker gets its next job when it has
-    finished one (a ms of waiting, against jobs of seconds; a second job queued on a worker
-    would leave the other idle at the end). When a worker dies, the trial it was running is
-    reported failed (and retried by the caller); the ones queued behind it never started and go
-    to the next free worker."""
+    conditions of one trial) goes to one worker, which runs them one after another; a task is
+    sent when the one before it has finished, and a worker gets its next job when it has
+    finished one (a ms of waiting, against trials of a second; a task queued on a worker would
+    leave the other idle at the end). With `steal`, a worker left without a job once every job
+    is given takes the last task not yet started from another worker's job: that task then
+    simulates its trial's prefix again (a fraction of a trial) instead of waiting for the one
+    before it, which shortens the end of the batch, where one worker would idle (the records are
+    the same either way: `sim.trial.PrefixCache`). When a worker dies, the trial it was running
+    is reported failed (and retried by the caller); the ones queued behind it never started
+    and go to the next free worker."""
     jobs = groups(tasks)
     requeued: deque[list[Task]] = deque()
     futures: dict[Future, tuple[Worker, Task]] = {}
+
+    def send(worker: Worker) -> None:
+        """Start the first of `worker`'s tasks."""
+        task = worker.tasks[0]
+        futures[worker.submit(task, attempt)] = (worker, task)
+
+    def stolen(thief: Worker) -> list[Task]:
+        """The last task not yet started of the worker with most of them, for `thief`."""
+        if not steal:
+            return []
+        victim = max(pool, key=lambda w: len(w.tasks))
+        if victim is thief or len(victim.tasks) < 2:
+            return []
+        return [victim.tasks.pop()]
 
     def feed(worker: Worker) -> None:
         """A job for `worker`, if it has none and any are left."""
         if worker.tasks:
             return
         job = requeued.popleft() if requeued else next(jobs, None)
-        if job is None:
+        job = job if job is not None else stolen(worker)
+        if not job:
             return
-        for task in job:
-            futures[worker.submit(task, attempt)] = (worker, task)
-            worker.tasks.append(task)
+        worker.tasks.extend(job)
+        send(worker)
 
     try:
         for worker in pool:
@@ -239,9 +258,12 @@ def schedule(
                         feed(other)
                     continue
                 worker.tasks.remove(task)
-                # The worker's next job before this result is handed on: writing the record
+                # The worker's next task before this result is handed on: writing the record
                 # and its tracks takes the caller a few ms, which the worker would spend idle.
-                feed(worker)
+                if worker.tasks:
+                    send(worker)
+                else:
+                    feed(worker)
                 yield result
     except BaseException:
         # Ctrl-C or a closed generator: queued trials are dropped; the ones running finish
@@ -256,7 +278,7 @@ def schedule(
 def process_batch(
     tasks: Iterable[Task], init: tuple, workers: int, attempt: int
 ) -> Iterator[tuple[Task, dict, Any]]:
-    return schedule(tasks, [Worker(init) for _ in range(max(1, workers))], attempt)
+    return schedule(tasks, [Worker(init) for _ in range(max(1, workers))], attempt, steal=True)
 
 
 def failed_record(task: Task, reason: str, attempt: int) -> tuple[Task, dict[str, Any], None]:
