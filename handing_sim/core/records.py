@@ -13,6 +13,7 @@ pick-up gesture (t = 0), as the recording's `t` does."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -350,10 +351,17 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    """The field types of a record class, evaluated once: evaluating its string annotations
+    was two thirds of the time to read a record back."""
+    return typing.get_type_hints(cls)
+
+
 def _from_json(cls: type[T], data: Any, prefix: str) -> T:
     if not isinstance(data, Mapping):
         raise RecordError(prefix or "record", f"got {_short(data)}, expected a JSON object")
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     fields = json_fields(cls)
     kwargs: dict[str, Any] = {}
     absent = set()
