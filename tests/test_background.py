@@ -1,38 +1,43 @@
-"""The batch parent's background imports: a fork waits for them, and a loader that fails costs
-nothing but its own time (the foreground import then raises the real error)."""
+"""The batch parent's background imports: the process's fork sites wait for them, and a loader
+that fails costs nothing but its own time (the foreground import then raises the real error)."""
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 import threading
 import time
 
 import pytest
 
-from handing_sim.studies import background
+from handing_sim.analysis import report
+from handing_sim.core import background
 
 
-def _child_reports(flag: threading.Event, queue: multiprocessing.Queue) -> None:
-    queue.put(flag.is_set())
+def _slow_loader(flag: threading.Event):
+    def load() -> None:
+        time.sleep(0.3)  # a long import, still under way when the caller goes on
+        flag.set()
+
+    return load
+
+
+def test_wait_returns_when_the_loaders_have_run() -> None:
+    flag = threading.Event()
+    background.start([_slow_loader(flag)])
+    assert not flag.is_set()
+    background.wait()
+    assert flag.is_set()
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks")
-def test_a_fork_waits_for_the_background_thread() -> None:
+def test_the_figures_helper_is_forked_only_after_the_background_imports() -> None:
     flag = threading.Event()
-
-    def slow_import() -> None:
-        time.sleep(0.3)  # a long import, still under way when the fork is asked for
-        flag.set()
-
-    background.start([slow_import])
-    ctx = multiprocessing.get_context("fork")
-    queue = ctx.Queue()
-    child = ctx.Process(target=_child_reports, args=(flag, queue))
-    child.start()  # forks: the registered hook waits for the thread first
-    assert queue.get(timeout=10) is True
-    child.join(timeout=10)
-    assert child.exitcode == 0
+    background.start([_slow_loader(flag)])
+    helper = report._figure_helper()
+    assert helper is not None
+    with helper:
+        assert flag.is_set()  # waited before the pool that forks was made
+        assert helper.submit(sum, [1, 2]).result(timeout=30) == 3
 
 
 def test_a_failing_loader_is_left_to_the_foreground() -> None:

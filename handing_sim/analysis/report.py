@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from handing_sim.core import results_folder
+from handing_sim.core import background, results_folder
 from handing_sim.core.errors import UserError
 from handing_sim.core.geometry import Geometry
 from handing_sim.core.reactions import REACTIONS
@@ -28,7 +28,7 @@ def _plt():
 
 def preload() -> None:
     """Import what the figures need (matplotlib and its headless backend) ahead of the first
-    figure (an experiment does it in a thread while its trials run: `studies.background`)."""
+    figure (an experiment does it in a thread while its trials run: `core.background`)."""
     _plt()
 
 
@@ -332,6 +332,7 @@ def _figure_helper() -> Any:
 
     if not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2:
         return None
+    background.wait()  # never fork beside a running import
     return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
 
 

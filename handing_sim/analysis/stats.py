@@ -24,7 +24,7 @@ def _scipy_stats() -> Any:
 
 def preload() -> None:
     """Import what this module's functions need, ahead of their first call (an experiment does
-    it in a thread while its trials run: `studies.background`)."""
+    it in a thread while its trials run: `core.background`)."""
     _scipy_stats()
 
 

@@ -53,10 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; `argv` None: the program's own arguments (the `handing-sim` script),
+    after which the process exits."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        if argv is None:
+            _before_exit()
+        return status
     except UserError as exc:
         print(f"handing-sim: error: {exc}", file=sys.stderr)
         return 2
@@ -73,3 +78,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         hint = f" re-run with --out {out} to resume" if out else ""
         print(f"handing-sim: interrupted; finished trials are kept.{hint}", file=sys.stderr)
         return 130
+
+
+def _before_exit() -> None:
+    """Leave the objects that exist now to the process's end (`gc.freeze`): the garbage
+    collector's last passes over the heap of scipy and matplotlib took a quarter of a second of
+    the interpreter's exit, which frees the memory anyway. Every file the command wrote is
+    closed by now; objects made after this are collected as usual."""
+    import gc
+
+    gc.freeze()

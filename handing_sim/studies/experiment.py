@@ -16,13 +16,12 @@ from typing import Any
 from handing_sim import __version__
 from handing_sim.analysis import stats
 from handing_sim.analysis.stats import cohen_kappa, compare_proportions, wilson_interval
-from handing_sim.core import results_folder
+from handing_sim.core import background, results_folder
 from handing_sim.core.errors import UserError
 from handing_sim.core.reactions import REACTIONS, Reaction
 from handing_sim.core.records import Status
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import MAX_TRIALS_PER_CONDITION, LoadedScenario, Scenario
-from handing_sim.studies import background
 from handing_sim.studies.batch import ResultsFile, Task, run_tasks, save_recording
 
 PACKAGES = results_folder.PACKAGES
@@ -370,7 +369,7 @@ def _run_locked(
             dynamic_ncols=True,
         )
     # The summary's and the caller's imports, in a thread once the first record is in: by then
-    # the workers have been forked (never fork beside a running import: `studies.background`).
+    # the workers have been forked (never fork beside a running import: `core.background`).
     # In the serial backend the trials run in this process, which has no time to spare.
     loaders = [] if backend == "serial" else [stats.preload, *preload]
     try:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from handing_sim.core import background
 from handing_sim.core.records import Status
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import Scenario
@@ -187,9 +188,11 @@ class Worker:
         self.pool.shutdown(wait=wait, cancel_futures=not wait)
 
     def restart(self) -> None:
-        """A new worker in place of one that died."""
+        """A new worker in place of one that died (its process forked once any background
+        imports of this process have finished: `core.background`)."""
         self.stop(wait=False)
         self.tasks.clear()
+        background.wait()
         self.start()
 
 

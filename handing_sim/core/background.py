@@ -7,14 +7,15 @@ than a second of imports) would otherwise run after the trials, on the command's
 imports it as usual and, if the thread is still importing it, waits for that import (Python's
 module locks) instead of repeating it (docs/performance.md).
 
-A process is never forked while the thread runs: `wait` is registered to run before every
-`os.fork` (a worker restarted after a crash, the figures' helper process), because a child forked
-while another thread holds an import lock could wait on that lock for ever."""
+A process must not fork while the thread runs: a child forked while another thread holds an
+import lock would wait on that lock for ever. Whoever forks after `start` (a batch worker
+restarted after a crash, the figures' helper process) calls `wait` first. (Waiting inside an
+`os.register_at_fork` hook is not safe: other modules' hooks take locks, logging's among them,
+that the thread may need before it can finish.)"""
 
 from __future__ import annotations
 
 import contextlib
-import os
 import threading
 from collections.abc import Callable, Iterable
 
@@ -45,7 +46,3 @@ def wait() -> None:
         thread = _threads.pop()
         if thread is not threading.current_thread():
             thread.join()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(before=wait)
