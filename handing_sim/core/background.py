@@ -8,10 +8,10 @@ imports it as usual and, if the thread is still importing it, waits for that imp
 module locks) instead of repeating it (docs/performance.md).
 
 A process must not fork while the thread runs: a child forked while another thread holds an
-import lock would wait on that lock for ever. Whoever forks after `start` (a batch worker
-restarted after a crash, the figures' helper process) calls `wait` first. (Waiting inside an
-`os.register_at_fork` hook is not safe: other modules' hooks take locks, logging's among them,
-that the thread may need before it can finish.)"""
+import lock would wait on that lock for ever. Whoever forks after `start` (a batch worker started
+after a crash or for the retries, the figures' helper process) calls `wait` first. (Waiting in
+an `os.register_at_fork` hook is not safe: other modules' hooks take locks, logging's among
+them, that the thread may need before it can finish.)"""
 
 from __future__ import annotations
 

@@ -179,6 +179,8 @@ class Worker:
         self.start()
 
     def start(self) -> None:
+        # The pool forks at its first task: never beside a running import (`core.background`).
+        background.wait()
         self.pool = ProcessPoolExecutor(1, initializer=_init_pool_worker, initargs=self.init)
 
     def submit(self, task: Task, attempt: int) -> Future:
@@ -188,11 +190,9 @@ class Worker:
         self.pool.shutdown(wait=wait, cancel_futures=not wait)
 
     def restart(self) -> None:
-        """A new worker in place of one that died (its process forked once any background
-        imports of this process have finished: `core.background`)."""
+        """A new worker in place of one that died."""
         self.stop(wait=False)
         self.tasks.clear()
-        background.wait()
         self.start()
 
 
