@@ -142,6 +142,8 @@ class Crowd:
         self._giver: GiverAppearance | None = None
         self._state: CrowdState | None = None  # see state(); None once the people change
         self._roster: _Roster | None = None  # see _roster_arrays(); None once they change
+        # The last step's people (pids), positions and velocities: see _positions_velocities().
+        self._moved: tuple[list[int], np.ndarray, np.ndarray] | None = None
         self.log: dict[int, PersonRecord] = {}
 
     # -- arrivals -------------------------------------------------------------------------
@@ -231,6 +233,8 @@ class Crowd:
                 )
             )
             self._next_arrival += self.rng.exponential(1 / self._rate)
+        if not self._queue:
+            return
         # Groups wait at the door while it is crowded or the hall holds `capacity` people.
         waiting: deque[GroupArrival] = deque()
         xy = None  # everyone's positions, gathered once until someone enters
@@ -300,7 +304,7 @@ class Crowd:
         t_prev = self._t_step
         people = list(self._people.values())
         pids = list(self._people)
-        xy, vel = self._positions(people), self._velocities(people)
+        xy, vel = self._positions_velocities(people, pids)
         if t_prev is not None:
             # Everyone at once: the same x + v h, coordinate by coordinate, as person by person.
             xy = xy + vel * (t - t_prev)
@@ -374,7 +378,20 @@ class Crowd:
         # The state shows where everyone is (`xy`, where the step began) and the velocities
         # just chosen (`new`, of which each p.vel is a row): the arrays themselves, not copies.
         self._state = self._state_of(people, xy, new)
+        self._moved = (roster.pids, xy, new)
         return self._state
+
+    def _positions_velocities(
+        self, people: list[_Person], pids: list[int]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Everyone's position and velocity (n, 2) each: while the same people are in the hall
+        as at the last step's end, that step's arrays themselves (each person's p.xy and p.vel
+        are their rows, and only `step` sets either: the arrays are read-only in the state,
+        and a person's id is never reused), else gathered from the people."""
+        moved = self._moved
+        if moved is not None and moved[0] == pids:
+            return moved[1], moved[2]
+        return self._positions(people), self._velocities(people)
 
     @staticmethod
     def _positions(people: list[_Person]) -> np.ndarray:

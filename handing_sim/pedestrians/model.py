@@ -53,7 +53,9 @@ class CrowdState:
     reach_onset_s: float  # s
 
     def __post_init__(self) -> None:
-        # The arrays themselves rather than their names: built at every 10 Hz step.
+        # The arrays themselves rather than their names: built at every 10 Hz step. setflags
+        # rather than `flags.writeable = False`, which builds a flags object per array (a
+        # microsecond each, two thirds of the state's cost with a few people).
         for array in (
             self.ids,
             self.xy,
@@ -66,7 +68,7 @@ class CrowdState:
             self.wrist_height,
             self.reaching,
         ):
-            array.flags.writeable = False
+            array.setflags(write=False)
 
     def __len__(self) -> int:
         return len(self.ids)
