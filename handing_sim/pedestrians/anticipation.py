@@ -239,22 +239,29 @@ def _give_way_pairs(
     threshold, min_time = params.mpd_threshold.value, params.min_time.value
     margin, second = params.role_margin.value, params.share_second.value
     cos_fov = math.cos(fov_half_angle)
+    # Each walker's position, velocity and heading unpacked once, not once per pair.
+    others = [(j, *pos[j], *v[j], *head[j]) for j in range(n) if walking[j]]
     delta: list[tuple[float, float]] | None = None
     for i in range(n):
         if not walking[i]:
             continue
         (xi, yi), (pxi, pyi), (hxi, hyi) = pos[i], pv[i], head[i]
+        skip_i = skip[i]
         terms: list[tuple[int, float, float]] = []
-        for j in range(n):
-            if j == i or not walking[j] or skip[i][j]:
+        # max(a, b) as a conditional where it is a bound (the same float: max keeps a unless
+        # b > a), as the builtin's call costs more than the arithmetic around it.
+        for j, xj, yj, vxj, vyj, hxj, hyj in others:
+            if j == i or skip_i[j]:
                 continue
-            dpx, dpy = pos[j][0] - xi, pos[j][1] - yi
+            dpx, dpy = xj - xi, yj - yi
             dist = math.sqrt(dpx * dpx + dpy * dpy)
-            if dist > reach or (dpx * hxi + dpy * hyi) / max(dist, 1e-9) < cos_fov:
+            if dist > reach or (dpx * hxi + dpy * hyi) / (1e-9 if 1e-9 > dist else dist) < cos_fov:
                 continue
-            dvx, dvy = v[j][0] - pxi, v[j][1] - pyi
+            dvx, dvy = vxj - pxi, vyj - pyi
             vv = dvx * dvx + dvy * dvy
-            tau = max(-(dpx * dvx + dpy * dvy) / vv if vv > 1e-12 else 0.0, 0.0)
+            tau = -(dpx * dvx + dpy * dvy) / vv if vv > 1e-12 else 0.0
+            if 0.0 > tau:
+                tau = 0.0
             if not 0.0 < tau <= horizon:
                 continue
             rx, ry = dpx + dvx * tau, dpy + dvy * tau
@@ -262,17 +269,17 @@ def _give_way_pairs(
             if mpd >= threshold:
                 continue
             # passing_roles: ahead of me along the pair's mean heading.
-            mx, my = hxi + head[j][0], hyi + head[j][1]
-            ahead = (rx * mx + ry * my) / max(math.sqrt(mx * mx + my * my), 1e-9)
+            mx, my = hxi + hxj, hyi + hyj
+            scale = math.sqrt(mx * mx + my * my)
+            ahead = (rx * mx + ry * my) / (1e-9 if 1e-9 > scale else scale)
             role = SECOND if ahead > margin else FIRST if ahead < -margin else NONE
             share = second if role == SECOND else 1.0 - second if role == FIRST else 0.5
             if mpd > 1e-9:
-                m = max(mpd, 1e-9)
-                ax, ay = -rx / m, -ry / m
+                ax, ay = -rx / mpd, -ry / mpd
             else:
                 sign = 1.0 if role == FIRST else -1.0
                 ax, ay = sign * hxi, sign * hyi
-            gain = share * (threshold - mpd) / max(tau, min_time)
+            gain = share * (threshold - mpd) / (min_time if min_time > tau else tau)
             terms.append((j, ax * gain, ay * gain))
         if not terms:
             continue
