@@ -4,6 +4,9 @@ arrays. Same floats, not merely close ones: a trial is bitwise reproducible."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import fields
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,8 +14,11 @@ from hypothesis import strategies as st
 from test_crowd_shortcuts import _giver
 
 from handing_sim.core.geometry import Geometry
-from handing_sim.pedestrians.crowd import Crowd
+from handing_sim.core.vecmath import row_norms
+from handing_sim.pedestrians.behaviour import Mode
+from handing_sim.pedestrians.crowd import DEFLECTION_RANGE, Crowd, ahead_below, near_robot
 from handing_sim.pedestrians.flows import FlowConfig
+from handing_sim.pedestrians.log import BehaviourStep
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.pedestrians.params import PedestrianParams
 
@@ -32,7 +38,7 @@ def test_the_last_steps_arrays_are_those_gathered_from_the_people(seed: int, rat
         "midday",
     )
     crowd.populate(0.0, 3)
-    reused = rebuilt = 0
+    reused = rebuilt = steps = 0
     robot, v = np.array([-1.0, -0.5]), np.array([0.4, 0.1])
     for k in range(150):
         people, pids = list(crowd._people.values()), list(crowd._people)
@@ -47,7 +53,18 @@ def test_the_last_steps_arrays_are_those_gathered_from_the_people(seed: int, rat
         else:
             rebuilt += 1
         t = k * 0.1
+        prior = {p.pid: p.vel.tolist() for p in people}
+        logged = {p.pid: len(p.mind.record.behaviour_trace) for p in people}
         crowd.step(t, _giver(t, robot, v), robot, v)
+        # Each behaviour step logged now reads where the person is and how it walked in.
+        for p in crowd._people.values():
+            trace = p.mind.record.behaviour_trace
+            if p.pid in logged and len(trace) > logged[p.pid]:
+                step = trace[-1]
+                assert (step.t, step.x, step.y) == (t, *p.xy.tolist())
+                assert [step.prior_vx, step.prior_vy] == prior[p.pid]
+                assert step.speed == float(np.hypot(*p.vel))
+                steps += 1
         robot = robot + v * 0.1
     assert reused > 0 and rebuilt > 0
 
@@ -61,3 +78,72 @@ def test_a_state_makes_every_array_read_only() -> None:
         assert not array.flags.writeable
     with pytest.raises(ValueError, match="read-only"):
         state.xy[0, 0] = 2.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    values=st.tuples(
+        st.floats(allow_nan=False),
+        st.sampled_from([m.value for m in Mode]),
+        st.booleans(),
+        *[st.floats(allow_nan=False)] * 5,
+        st.sampled_from([1.0, -1.0, 0.0, -0.0]),
+    )
+)
+def test_a_behaviour_step_of_its_values_is_the_constructors(values: tuple) -> None:
+    fast, built = BehaviourStep.of(values), BehaviourStep(*values)
+    assert type(fast) is BehaviourStep and fast == built
+    assert repr(fast) == repr(built) and vars(fast) == vars(built)
+    signs = [
+        [math.copysign(1.0, getattr(step, f.name)) for f in fields(step) if f.name != "mode"]
+        for step in (fast, built)
+    ]
+    assert signs[0] == signs[1]
+
+
+_EDGE = [3.0, np.nextafter(3.0, 0.0), np.nextafter(3.0, 4.0), 1.8, 2.4, 0.0, -0.0]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    robot=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    offsets=st.lists(
+        st.tuples(
+            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
+            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
+        ),
+        min_size=0,
+        max_size=12,
+    ),
+)
+def test_near_robot_in_plain_floats_is_row_norms(robot: tuple, offsets: list) -> None:
+    """Also on the range's edge (offsets of exactly 3 m and one float either side)."""
+    rxy = np.array(robot)
+    xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
+    want = row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE
+    assert near_robot(xy.tolist(), *robot) == want.tolist()
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    d=st.tuples(st.floats(-30, 30), st.floats(-30, 30)),
+    angle=st.floats(-math.pi, math.pi),
+    limit=st.floats(-2.0, 2.0),
+    on_edge=st.booleans(),
+    ulps=st.integers(-3, 3),
+)
+def test_ahead_below_is_the_dot_products_comparison(
+    d: tuple, angle: float, limit: float, on_edge: bool, ulps: int
+) -> None:
+    """Also where the dot product lands on the limit itself, give or take a few floats (there
+    the comparison is np.dot's own)."""
+    ux, uy = math.cos(angle), math.sin(angle)
+    dx, dy = d
+    if on_edge:  # move (dx, dy) along u so that the plain dot is (about) the limit
+        shift = limit - (dx * ux + dy * uy)
+        dx, dy = dx + shift * ux, dy + shift * uy
+        limit = float(np.dot([dx, dy], [ux, uy]))
+        for _ in range(abs(ulps)):
+            limit = float(np.nextafter(limit, math.copysign(math.inf, ulps)))
+    want = float(np.dot(np.array([dx, dy]), np.array([ux, uy]))) < limit
+    assert ahead_below(dx, dy, ux, uy, limit) == want

@@ -16,7 +16,6 @@ from functools import cached_property
 import numpy as np
 
 from handing_sim.core.geometry import Geometry
-from handing_sim.core.vecmath import row_norms
 from handing_sim.pedestrians.anticipation import give_way
 from handing_sim.pedestrians.behaviour import Intent, Mind, Mode
 from handing_sim.pedestrians.flows import FlowConfig, GroupArrival, Traits, draw_group
@@ -40,6 +39,18 @@ _SPAWN_CLEARANCE = 0.6  # m: an entry point must be this clear of others (two bo
 # Reflexive avoidance of the giver is logged while it is within 3 m (a person's collision
 # avoidance acts mostly inside ~3 m; Karamouzas et al. 2014's tau0 = 3 s).
 DEFLECTION_RANGE = 3.0  # m
+
+
+def near_robot(positions: list[list[float]], rx: float, ry: float) -> list[bool]:
+    """Whether each of `positions` (x, y) is within DEFLECTION_RANGE of the robot at (rx, ry):
+    `row_norms(xy - robot) <= DEFLECTION_RANGE` in plain floats, the same floats (the same
+    differences and squares, numpy's sum of a row's two squares is their one addition, and
+    sqrt is IEEE-exact), without numpy's per-call cost on a few rows."""
+    out = []
+    for x, y in positions:
+        dx, dy = x - rx, y - ry
+        out.append(math.sqrt(dx * dx + dy * dy) <= DEFLECTION_RANGE)
+    return out
 
 
 @dataclass
@@ -114,6 +125,17 @@ class _Roster:
             np.array(pids, dtype=np.int64),
             *(table[:, k].copy() for k in range(3, 8)),
         )
+
+
+def ahead_below(dx: float, dy: float, ux: float, uy: float, limit: float) -> bool:
+    """Whether `np.dot([dx, dy], [ux, uy]) < limit`, with np.dot (BLAS, which may round
+    otherwise than plain floats, as with a fused multiply-add) called only when the plain-float
+    dot is within 1e-6 of `limit`: the two differ by a few units in the last place of the
+    products (1e-14 for a hall's metres), so farther out they fall on the same side."""
+    along = dx * ux + dy * uy
+    if abs(along - limit) > 1e-6:
+        return along < limit
+    return float(np.dot(np.array([dx, dy]), np.array([ux, uy]))) < limit
 
 
 class Crowd:
@@ -361,7 +383,7 @@ class Crowd:
         agents = roster.agents
         new = self._loco.step(agents, xy, vel, pref)
         self._log_deflection(t, people, agents, xy, vel, pref, new, robot_xy, dt)
-        self._log_behaviour(t, people, intents, new)
+        self._log_behaviour(t, people, intents, new, xy, vel)
         speed = np.hypot(new[:, 0], new[:, 1])
         heading = np.arctan2(new[:, 1], new[:, 0])
         rows = zip(people, new, intents, (speed > 0.2).tolist(), heading.tolist(), strict=True)
@@ -511,23 +533,22 @@ class Crowd:
         """Ground truth only (never read by the model): integrate the sideways part of the
         velocity change the robot's presence caused (ORCA's answer with the robot minus its
         answer for the same moment without it), while the robot is within DEFLECTION_RANGE."""
-        robot = np.asarray(robot_xy)
-        d_robot = row_norms(xy - robot[None], axis=1)
-        near = d_robot <= DEFLECTION_RANGE
-        if not near.any():
+        rx, ry = np.asarray(robot_xy).tolist()
+        positions = xy.tolist()
+        near = near_robot(positions, rx, ry)
+        if not any(near):
             for p in people:
                 p.deflection = 0.0
             return
         alone = self._loco.without_robot(agents, xy, vel, pref)
         # Plain floats, person by person: the same operations as on their 2-vectors.
         speeds = np.hypot(pref[:, 0], pref[:, 1]).tolist()
-        rx, ry = robot.tolist()
         rows = zip(
             people,
-            near.tolist(),
+            near,
             speeds,
             pref.tolist(),
-            xy.tolist(),
+            positions,
             new.tolist(),
             alone.tolist(),
             strict=True,
@@ -547,11 +568,20 @@ class Crowd:
             rec.deflection_trace.append((t, shown))
 
     def _log_behaviour(
-        self, t: float, people: list[_Person], intents: list[Intent], vel: np.ndarray
+        self,
+        t: float,
+        people: list[_Person],
+        intents: list[Intent],
+        vel: np.ndarray,
+        xy: np.ndarray,
+        prior: np.ndarray,
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
-        from a partner, the speed, and where they walk, from which a detour's shift is read)."""
-        speeds: list[float] | None = None
+        from a partner, the speed, and where they walk, from which a detour's shift is read).
+        `vel`: the velocities just chosen; `xy` and `prior`: where everyone is and the velocity
+        they walked into the step with (the rows of each p.xy and p.vel)."""
+        rows: tuple[list, list, list] | None = None
+        t = float(t)
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             mode, following, side = intent.mode, False, intent.side
             if mode is Mode.WALK:
@@ -559,20 +589,21 @@ class Crowd:
                 if leader is None:  # walking on, nobody to copy
                     continue
                 mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
-            if speeds is None:  # everyone's at once: np.hypot row by row gives the same floats
-                speeds = np.hypot(vel[:, 0], vel[:, 1]).tolist()
+            if rows is None:  # everyone's at once: np.hypot row by row gives the same floats
+                rows = (np.hypot(vel[:, 0], vel[:, 1]).tolist(), xy.tolist(), prior.tolist())
+            speeds, where, before = rows
             p.mind.record.behaviour_trace.append(
-                BehaviourStep(
-                    float(t),
-                    mode.value,
-                    following,
-                    speeds[k],
-                    float(p.xy[0]),
-                    float(p.xy[1]),
-                    float(p.vel[0]),
-                    float(p.vel[1]),
-                    # side +1: the giver passes on my left, so away from it is to my right.
-                    -side,
+                BehaviourStep.of(
+                    (
+                        t,
+                        mode.value,
+                        following,
+                        speeds[k],
+                        *where[k],
+                        *before[k],
+                        # side +1: the giver passes on my left, so away from it is to my right.
+                        -side,
+                    )
                 )
             )
 
@@ -655,7 +686,7 @@ class Crowd:
         )
         cx, cy = giver.position.tolist()
         wx, wy = cx - side * nx * clearance, cy - side * ny * clearance
-        if float(np.dot(np.array([wx - x, wy - y]), np.array([ux, uy]))) < 0.3:
+        if ahead_below(wx - x, wy - y, ux, uy, 0.3):
             wx, wy = wx + ux * 1.0, wy + uy * 1.0
         dx, dy = wx - x, wy - y
         d = max(float(np.hypot(dx, dy)), 1e-9)

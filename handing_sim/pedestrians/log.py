@@ -4,7 +4,7 @@ reaction coder's agreement; never shown to controllers or to the coder."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import Enum
 
 
@@ -66,6 +66,18 @@ class BehaviourStep:
     prior_vx: float
     prior_vy: float
     away_left: float
+
+    @classmethod
+    def of(cls, values: tuple) -> BehaviourStep:
+        """`BehaviourStep(*values)` without the frozen dataclass's one `object.__setattr__`
+        call per field (logged for everyone acting on a decision at every 10 Hz step): the same
+        attributes, set at once in the fields' order."""
+        step = object.__new__(cls)
+        step.__dict__.update(zip(_BEHAVIOUR_STEP_FIELDS, values, strict=True))
+        return step
+
+
+_BEHAVIOUR_STEP_FIELDS = tuple(f.name for f in fields(BehaviourStep))
 
 
 @dataclass
