@@ -5,7 +5,7 @@ arrays. Same floats, not merely close ones: a trial is bitwise reproducible."""
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import FrozenInstanceError, fields, replace
 
 import numpy as np
 import pytest
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from test_crowd_shortcuts import _giver
 
 from handing_sim.core.geometry import Geometry
-from handing_sim.core.vecmath import row_norms
+from handing_sim.core.vecmath import norm, row_norms
 from handing_sim.pedestrians.behaviour import Mode
 from handing_sim.pedestrians.crowd import DEFLECTION_RANGE, Crowd, ahead_below, near_robot
 from handing_sim.pedestrians.flows import FlowConfig
@@ -147,3 +147,17 @@ def test_ahead_below_is_the_dot_products_comparison(
             limit = float(np.nextafter(limit, math.copysign(math.inf, ulps)))
     want = float(np.dot(np.array([dx, dy]), np.array([ux, uy]))) < limit
     assert ahead_below(dx, dy, ux, uy, limit) == want
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    v=st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+    gaze=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+)
+def test_a_givers_speed_and_gaze_length_are_read_once_as_computed(v: tuple, gaze: tuple) -> None:
+    giver = replace(_giver(0.0, np.zeros(2), np.array(v)), gaze_direction=np.array(gaze))
+    assert giver.speed == float(np.hypot(*np.array(v)))
+    assert giver.gaze_norm == norm(np.array(gaze))
+    assert vars(giver)["speed"] is giver.speed and vars(giver)["gaze_norm"] is giver.gaze_norm
+    with pytest.raises(FrozenInstanceError):
+        giver.speed = 0.0  # type: ignore[misc]

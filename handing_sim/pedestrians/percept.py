@@ -10,13 +10,33 @@ controller or a strategy."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
-from functools import cached_property
+from typing import Any
 
 import numpy as np
 
 from handing_sim.core.vecmath import norm
 from handing_sim.pedestrians.params import BodyParams, ObstructionParams, PerceptionParams
+
+
+class _once:
+    """`functools.cached_property` without its lock (Python 3.11 takes one on every first read,
+    several microseconds, and a giver's appearance is new at every 10 Hz step): the value is
+    computed at the first read and stored in the instance's __dict__, which later reads find
+    first (a non-data descriptor), as cached_property does."""
+
+    def __init__(self, func: Callable[[Any], Any]) -> None:
+        self.func, self.name, self.__doc__ = func, func.__name__, func.__doc__
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, objtype: type | None = None) -> Any:
+        if obj is None:
+            return self
+        value = obj.__dict__[self.name] = self.func(obj)
+        return value
 
 
 @dataclass(frozen=True)
@@ -38,12 +58,14 @@ class GiverAppearance:
     is_robot: bool  # an embodiment fact anyone sees, not the experimental condition
 
     # What every onlooker reads off the giver the same way, computed once per appearance.
-    @cached_property
+    @_once
     def speed(self) -> float:
-        """The giver's walking speed, m/s."""
-        return float(np.hypot(*self.velocity))
+        """The giver's walking speed, m/s (np.hypot of the two floats, as of the array's two
+        elements: the same C library call)."""
+        vx, vy = self.velocity.tolist()
+        return float(np.hypot(vx, vy))
 
-    @cached_property
+    @_once
     def gaze_norm(self) -> float:
         """Length of `gaze_direction` (1 up to rounding)."""
         return norm(self.gaze_direction)
