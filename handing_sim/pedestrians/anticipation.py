@@ -124,10 +124,7 @@ def _give_way_arrays(
     """The uncapped corrections (n, 2) of `give_way` over all pairs at once, or None when no
     pair is in conflict."""
     n = len(xy)
-    speed = np.hypot(vel[:, 0], vel[:, 1])
-    pref_speed = np.hypot(pref[:, 0], pref[:, 1])
-    min_speed = params.min_speed.value
-    walking = (pref_speed >= min_speed) & (speed >= min_speed)
+    walking = _walking(vel, pref, params)
     r, tau = closest_approach(xy, pref, vel)
     mpd = np.linalg.norm(r, axis=2)
     dp = xy[None, :, :] - xy[:, None, :]
@@ -148,14 +145,39 @@ def _give_way_arrays(
     if not conflict.any():
         return None
     roles = passing_roles(r, heading, params.role_margin.value)
-    second = params.share_second.value
+    terms = _corrections(r, mpd, tau, roles, heading[:, None, :], params)
+    return np.sum(np.where(conflict[:, :, None], terms, 0.0), axis=1)
+
+
+def _walking(vel: np.ndarray, pref: np.ndarray, params: AnticipationParams) -> np.ndarray:
+    """Mask (n,): who walks and means to, both faster than `min_speed` (only walkers
+    anticipate, and only walkers are anticipated)."""
+    speed = np.hypot(vel[:, 0], vel[:, 1])
+    pref_speed = np.hypot(pref[:, 0], pref[:, 1])
+    min_speed = params.min_speed.value
+    return (pref_speed >= min_speed) & (speed >= min_speed)
+
+
+def _corrections(
+    r: np.ndarray,
+    mpd: np.ndarray,
+    tau: np.ndarray,
+    roles: np.ndarray,
+    own_heading: np.ndarray,
+    params: AnticipationParams,
+) -> np.ndarray:
+    """The correction (..., 2) each walker makes for each pair in conflict, elementwise over
+    the pairs' arrays (the (n, n) grid or a list of pairs): its share of the missing distance
+    over the time left, away from the other's closest point `r`. `own_heading`: the walker's
+    heading, broadcast against `r`."""
+    second, threshold = params.share_second.value, params.mpd_threshold.value
     share = np.where(roles == SECOND, second, np.where(roles == FIRST, 1.0 - second, 0.5))
-    # Away from the other's closest point; on an exact collision course (r = 0) the second
-    # slows and the first speeds up along its heading.
-    fallback = np.where((roles == FIRST)[:, :, None], 1.0, -1.0) * heading[:, None, :]
-    away = np.where((mpd > 1e-9)[:, :, None], -r / np.maximum(mpd, 1e-9)[:, :, None], fallback)
+    # On an exact collision course (r = 0) the second slows and the first speeds up along its
+    # heading.
+    fallback = np.where((roles == FIRST)[..., None], 1.0, -1.0) * own_heading
+    away = np.where((mpd > 1e-9)[..., None], -r / np.maximum(mpd, 1e-9)[..., None], fallback)
     gain = share * (threshold - mpd) / np.maximum(tau, params.min_time.value)
-    return np.sum(np.where(conflict[:, :, None], away * gain[:, :, None], 0.0), axis=1)
+    return away * gain[..., None]
 
 
 def _give_way_neighbours(
@@ -175,10 +197,7 @@ def _give_way_neighbours(
     for the sign of a zero, as numpy starts from +0.0; here a zero dot product only meets a
     comparison, and a zero tau none, so no result can tell)."""
     n = len(xy)
-    speed = np.hypot(vel[:, 0], vel[:, 1])
-    pref_speed = np.hypot(pref[:, 0], pref[:, 1])
-    min_speed = params.min_speed.value
-    walkers = np.flatnonzero((pref_speed >= min_speed) & (speed >= min_speed))
+    walkers = np.flatnonzero(_walking(vel, pref, params))
     if len(walkers) < 2:
         return None
     reach = params.range.value
@@ -206,12 +225,7 @@ def _give_way_neighbours(
     i, j, tau, mpd = i[conflict], j[conflict], tau[conflict], mpd[conflict]
     r = np.stack([rx[conflict], ry[conflict]], axis=1)
     roles = _roles(r, heading[i] + heading[j], params.role_margin.value)
-    second = params.share_second.value
-    share = np.where(roles == SECOND, second, np.where(roles == FIRST, 1.0 - second, 0.5))
-    fallback = np.where((roles == FIRST)[:, None], 1.0, -1.0) * heading[i]
-    away = np.where((mpd > 1e-9)[:, None], -r / np.maximum(mpd, 1e-9)[:, None], fallback)
-    gain = share * (threshold - mpd) / np.maximum(tau, params.min_time.value)
-    return row_sums(i, j, away * gain[:, None], n)
+    return row_sums(i, j, _corrections(r, mpd, tau, roles, heading[i], params), n)
 
 
 def _give_way_pairs(
