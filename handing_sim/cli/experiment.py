@@ -21,7 +21,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from handing_sim.analysis import report
     from handing_sim.analysis.export import write_trials_csv
     from handing_sim.sim import scenario
-    from handing_sim.studies.experiment import format_table, run_experiment_rows
+    from handing_sim.studies.experiment import format_table, run_experiment
 
     loaded = scenario.load(args.scenario)
     conditions = (
@@ -33,7 +33,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     out = out_dir(args.out)
     args.out = str(out)  # so an interruption can say where to resume
     save = None if args.save_trajectories is None else args.save_trajectories
-    summary, rows = run_experiment_rows(
+    summary = run_experiment(
         loaded,
         conditions,
         n,
@@ -47,6 +47,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         pedestrian_model=args.pedestrian_model,
         preload=(report.preload,),
     )
+    rows = report.load_rows(out)
     report.write_figures(out, summary, rows, loaded.scenario.hall)
     write_trials_csv(out, rows, report.condition_order(summary, rows))
     print(format_table(summary))

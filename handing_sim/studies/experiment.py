@@ -265,42 +265,6 @@ def run_experiment(
     in place of the scenario's [pedestrians] model (docs/pedestrian_models.md). `preload`:
     what the caller needs after the run (imports, such as `analysis.report.preload`), done in
     a thread of this process while worker processes run the trials."""
-    return run_experiment_rows(
-        loaded,
-        conditions,
-        trials_per_condition,
-        seed,
-        out,
-        workers=workers,
-        backend=backend,
-        address=address,
-        save_trajectories=save_trajectories,
-        params=params,
-        progress=progress,
-        pedestrian_model=pedestrian_model,
-        preload=preload,
-    )[0]
-
-
-def run_experiment_rows(
-    loaded: LoadedScenario,
-    conditions: Sequence[str],
-    trials_per_condition: int,
-    seed: int,
-    out: Path,
-    workers: int = 2,
-    backend: str = "process",
-    address: str | None = None,
-    save_trajectories: bool | None = None,
-    params: PedestrianParams | None = None,
-    progress: bool = True,
-    pedestrian_model: str | None = None,
-    preload: Sequence[Callable[[], object]] = (),
-) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """`run_experiment`, returning besides the summary every record of the folder as
-    `analysis.report.load_rows` reads them (validated, one per condition and trial), from the
-    same reading of trials.jsonl as the summary's, so that a caller drawing the figures need
-    not read the file again."""
     if pedestrian_model is not None:
         from handing_sim.sim.trial import with_pedestrian_model  # MuJoCo loads on first use
 
@@ -340,7 +304,7 @@ def _run_locked(
     params: PedestrianParams | None,
     progress: bool,
     preload: Sequence[Callable[[], object]],
-) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+) -> dict[str, Any]:
     results_folder.check_links(out)
     results = ResultsFile(out)
     done = results.done()
@@ -390,9 +354,8 @@ def _run_locked(
     finally:
         if bar is not None:
             bar.close()
-    everything = results.done()
-    rows = [r for key, r in everything.items() if in_run(key)]
+    rows = [r for key, r in results.done().items() if in_run(key)]
     summary = summarize(rows, conditions, loaded, seed)
     results_folder.write_json(out, "summary.json", summary)
     results_folder.write_text(out, "scenario.toml", loaded.text)
-    return summary, list(everything.values())
+    return summary
