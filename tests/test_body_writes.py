@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from _crowd_states import people_around_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,27 +19,6 @@ from handing_sim.sim.world import World
 
 _WORLD = World(n_pedestrians=6)
 DT = _WORLD.dt
-
-
-def _state(rng: np.random.Generator, t: float, ids: np.ndarray, reaching: np.ndarray) -> CrowdState:
-    """People around the robot (the flyer site is within their arms' reach), walking slowly."""
-    n = len(ids)
-    return CrowdState(
-        t=t,
-        horizon=0.1,
-        ids=ids.astype(np.int64),
-        xy=rng.uniform(-0.9, 0.9, (n, 2)),
-        vel=rng.uniform(-1.2, 1.2, (n, 2)),
-        yaw=rng.uniform(-math.pi, math.pi, n),
-        heights=rng.uniform(1.5, 1.9, n),
-        shoulder_half=rng.uniform(0.15, 0.22, n),
-        shoulder_height=rng.uniform(1.2, 1.5, n),
-        arm_length=rng.uniform(0.55, 0.75, n),
-        wrist_height=rng.uniform(0.7, 0.9, n),
-        reaching=reaching,
-        hand_speed=float(rng.uniform(0.5, 2.0)),
-        reach_onset_s=float(rng.uniform(0.0, 0.6)),
-    )
 
 
 def _run(states: list[CrowdState], rows: list[np.ndarray | None], prepared: bool) -> list:
@@ -69,8 +49,9 @@ def test_prepared_positions_are_the_step_by_step_ones(seed: int, n: int, watch_a
     the people or everyone."""
     rng = np.random.default_rng(seed)
     ids = np.arange(n) + 7
-    first = _state(rng, 0.0, ids, rng.random(n) < 0.6)
-    second = _state(rng, 0.1, ids, np.zeros(n, dtype=bool))  # every hand goes back to rest
+    first = people_around_robot(rng, 0.0, ids, rng.random(n) < 0.6)
+    # Every hand goes back to rest.
+    second = people_around_robot(rng, 0.1, ids, np.zeros(n, dtype=bool))
     rows: list[np.ndarray | None] = []
     for _ in range(2):
         picked = np.flatnonzero(rng.random(n) < 0.7)

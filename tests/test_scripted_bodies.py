@@ -6,9 +6,8 @@ for the flyer in the clip (its path follows the flyer site) is never scripted.""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+from _crowd_states import people_around_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -23,23 +22,8 @@ DT = _WORLD.dt
 def _state(seed: int, t: float, n: int, reaching: bool) -> CrowdState:
     """`n` people around the robot (the flyer site within their arms' reach), walking slowly;
     the same people and bodies for the same seed, reaching or not."""
-    rng = np.random.default_rng(seed)
-    return CrowdState(
-        t=t,
-        horizon=0.1,
-        ids=np.arange(n, dtype=np.int64) + 10,
-        xy=rng.uniform(-0.9, 0.9, (n, 2)),
-        vel=rng.uniform(-1.2, 1.2, (n, 2)),
-        yaw=rng.uniform(-math.pi, math.pi, n),
-        heights=rng.uniform(1.5, 1.9, n),
-        shoulder_half=rng.uniform(0.15, 0.22, n),
-        shoulder_height=rng.uniform(1.2, 1.5, n),
-        arm_length=rng.uniform(0.55, 0.75, n),
-        wrist_height=rng.uniform(0.7, 0.9, n),
-        reaching=np.full(n, reaching),
-        hand_speed=float(rng.uniform(0.5, 2.0)),
-        reach_onset_s=float(rng.uniform(0.0, 0.6)),
-    )
+    ids = np.arange(n) + 10
+    return people_around_robot(np.random.default_rng(seed), t, ids, np.full(n, reaching))
 
 
 def _times(t: float) -> tuple[float, ...]:
