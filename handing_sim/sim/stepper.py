@@ -235,6 +235,11 @@ class _Subset:
         np.add(body, self.rest, out=out[..., m:, :2])
         return out
 
+    def positions_over(self, times: Sequence[float]) -> np.ndarray:
+        """`positions` at each of `times` (T, 2m, 3), in one go."""
+        since = self.pack.state.since
+        return self.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
+
     def positions_at(self, t: float) -> np.ndarray:
         """`positions` at time `t` (2m, 3): the prepared ones if `t` is the next prepared time
         (each is handed out once: the caller writes the moving hands into it)."""
@@ -456,9 +461,8 @@ class PedestrianBodies:
         if pk is None or len(pk.state) == 0 or not times:
             return
         sub = self._subset(pk, rows)
-        since = pk.state.since
         sub.times, sub.next = tuple(times), 0
-        sub.table = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
+        sub.table = sub.positions_over(times)
 
     def scripted(self, times: tuple[float, ...], rows: np.ndarray) -> _Script | None:
         """What `sync(ts, rows)` at each of `times` would write, when none of it depends on the
@@ -480,9 +484,7 @@ class PedestrianBodies:
             # Every hand at rest: all the positions at once. What the syncs would leave behind
             # (the rows' hands, `_t_hand`), a sync of everyone at the next time overwrites
             # (with no hand in motion, `_t_hand` is not read): nothing to keep.
-            since = pk.state.since
-            points = sub.positions(np.array([since(t) for t in times]).reshape(-1, 1, 1))
-            return _Script(sub.ids, points, sub.quats, None)
+            return _Script(sub.ids, sub.positions_over(times), sub.quats, None)
         mark = (pk.hands.copy(), list(at_rest), self._t_hand)
         self.prepare(times, rows)
         points = np.empty((len(times), 2 * len(index), 3))
