@@ -223,7 +223,7 @@ class Crowd:
         if not self._people:
             return True
         if xy is None:
-            xy = np.array([p.xy for p in self._people.values()])
+            xy = self._positions(list(self._people.values()))
         d = np.linalg.norm(xy[None, :, :] - points[:, None, :], axis=2)
         return bool(np.all(d >= _SPAWN_CLEARANCE))
 
@@ -266,7 +266,7 @@ class Crowd:
                 waiting.append(g)
                 continue
             if xy is None and self._people:
-                xy = np.array([p.xy for p in self._people.values()])
+                xy = self._positions(list(self._people.values()))
             if self._clear(g.starts, xy):
                 self._spawn_group(g, t, g.starts)
                 xy = None
