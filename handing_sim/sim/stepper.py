@@ -805,9 +805,11 @@ class Stepper:
         rows = self.watched_rows()
         handover: tuple[float, int] | None = None
         if rows is not None and len(rows) == 0:
-            # Nobody could touch the robot or reach the flyer: MuJoCo runs alone, everyone is
-            # placed once at the end (a straight walk nothing touched), no hand meets the flyer.
-            self.run_plan(plan, starts)
+            # Nobody could touch the robot or reach the flyer: MuJoCo runs alone (a step the
+            # world ran before from the same state is replayed, World.advance_alone), everyone
+            # is placed once at the end (a straight walk nothing touched), no hand meets the
+            # flyer.
+            world.advance_alone(self.actuators.plan_ids, plan, starts)
             world.check()
             bodies.sync(times[-1])
             self.monitor.reset()

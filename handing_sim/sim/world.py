@@ -22,6 +22,7 @@ from handing_sim.core.errors import PhysicsError, UserError
 from handing_sim.core.geometry import Geometry
 from handing_sim.core.paths import asset
 from handing_sim.robot.arm import ARM_JOINTS
+from handing_sim.sim.memo import MEMO_SPEC, StepMemo, model_fingerprint
 from handing_sim.sim.scene import (
     CORRIDOR_GEOMETRY,
     FLYER_SITE_SENSOR,
@@ -170,6 +171,14 @@ class World:
         self._flyer_holder: int | None = None
         self._q_holder, self._q_flyer, self._offset = np.zeros(4), np.zeros(4), np.zeros(3)
         self._up_mat = np.empty(9)  # robot_up_z's rotation matrix
+        # The control steps run with nobody near the robot, remembered (advance_alone). Sound
+        # only if no mocap geom but a pedestrian's torso or head can collide with anything.
+        self.memo = StepMemo()
+        self._memo_state = np.empty(mujoco.mj_stateSize(m, MEMO_SPEC))
+        self._ped_geoms = np.concatenate([self._ped_torso, self._ped_head])
+        mocap_geom = m.body_mocapid[m.geom_bodyid] >= 0
+        mocap_geom[self._ped_geoms] = False
+        self._memo_sound = not (m.geom_contype[mocap_geom] | m.geom_conaffinity[mocap_geom]).any()
 
     @property
     def robot_body(self) -> int:
@@ -210,6 +219,7 @@ class World:
         self._flyer_holder = None
         self.forward()
         self._warn_seen = self._warn_count.tobytes()
+        self.memo.check_model(model_fingerprint(m, self._ped_geoms))
 
     def forward(self) -> None:
         """Recompute the derived quantities (positions of bodies and sites, contacts) from the
@@ -244,6 +254,7 @@ class World:
         self._warn_seen = snap.warnings
         self._ped_active[:] = snap.ped_active
         self._ped_height[:] = snap.ped_height
+        self.memo.check_model(model_fingerprint(m, self._ped_geoms))
 
     def _sizes(self) -> tuple[int, ...]:
         m = self.model
@@ -260,6 +271,56 @@ class World:
     def advance(self, n: int = 1) -> None:
         """`n` physics steps with the setpoints as they are, no checks (see `check`)."""
         mujoco.mj_step(self.model, self.data, n)
+
+    def advance_alone(self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int]) -> bool:
+        """One physics step per row of `plan` (setpoints of `ctrl_ids`; `starts`: where its
+        runs of equal rows begin, `Actuators.plan_runs`), no checks, in a control step in which
+        no pedestrian body can touch the robot (the caller's proof: `Stepper.watched_rows`).
+
+        The same floats as writing each run's row and advancing through it; but when this
+        world ran the same rows from the same state before (handing_sim.sim.memo), only the
+        last step runs, from the state it started from then. Returns whether it did."""
+        m, d, n = self.model, self.data, len(plan)
+        memo = self.memo
+        if not (memo.enabled and self._memo_sound and n) or (
+            d.qfrc_applied.any() or d.xfrc_applied.any()
+        ):
+            self._advance_runs(ctrl_ids, plan, starts, n)
+            return False
+        state = self._memo_state
+        mujoco.mj_getState(m, d, state, MEMO_SPEC)
+        key = b"".join((state.tobytes(), plan.tobytes(), np.asarray(ctrl_ids).tobytes()))
+        last_start = memo.get(key)
+        if last_start is not None:
+            t, dt = float(d.time), float(m.opt.timestep)
+            for _ in range(n - 1):  # the clock as MuJoCo's steps would have moved it
+                t += dt
+            mujoco.mj_setState(m, d, last_start, MEMO_SPEC)
+            d.time = t
+            mujoco.mj_step(m, d)
+            return True
+        seen = self._warn_count.tobytes()
+        self._advance_runs(ctrl_ids, plan, starts, n - 1)
+        # The last row is written by the runs above if its run began earlier.
+        if starts[-1] == n - 1:
+            self._ctrl[ctrl_ids] = plan[n - 1]
+        last_start = np.empty_like(state)
+        mujoco.mj_getState(m, d, last_start, MEMO_SPEC)
+        mujoco.mj_step(m, d)
+        if self._warn_count.tobytes() == seen:  # a step that warned is never replayed
+            memo.put(key, last_start)
+        return False
+
+    def _advance_runs(
+        self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int], n: int
+    ) -> None:
+        """The first `n` rows of `plan`, one mj_step call per run of equal rows."""
+        ctrl = self._ctrl
+        for k, end in zip(starts, [*starts[1:], len(plan)], strict=True):
+            if k >= n:
+                break
+            ctrl[ctrl_ids] = plan[k]
+            mujoco.mj_step(self.model, self.data, min(end, n) - k)
 
     def advance_scripted(
         self,

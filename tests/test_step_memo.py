@@ -1,0 +1,187 @@
+"""A control step the world remembers (`World.advance_alone`, handing_sim.sim.memo) ends where
+stepping it ends, bit for bit: the whole of mjData that the next steps and the readers use,
+whether the step was run and stored or replayed, and at another time on the clock. A trial on
+a world whose memo holds other trials' steps is the trial on a fresh world without the memo.
+The memo forgets its steps when the model is edited, and never stores a step that warned or
+that an applied force drove."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from handing_sim.robot.actuators import Actuators
+from handing_sim.sim import scenario
+from handing_sim.sim.trial import run_trial
+from handing_sim.sim.world import World
+
+_WORLD = World(n_pedestrians=3)
+_FIELDS = (
+    "time",
+    "qpos",
+    "qvel",
+    "act",
+    "qacc_warmstart",
+    "ctrl",
+    "mocap_pos",
+    "mocap_quat",
+    "xpos",
+    "xquat",
+    "site_xpos",
+    "site_xmat",
+    "geom_xpos",
+    "sensordata",
+    "qacc",
+    "qfrc_constraint",
+    "actuator_force",
+)
+
+
+def _mjdata(world: World) -> dict[str, np.ndarray]:
+    d = world.data
+    out = {name: np.array(getattr(d, name)).copy() for name in _FIELDS}
+    out["contacts"] = d.contact.geom[: d.ncon].copy()
+    out["contact_dist"] = d.contact.dist[: d.ncon].copy()
+    out["warnings"] = d.warning.number.copy()
+    return out
+
+
+def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    assert a.keys() == b.keys()
+    for name in a:
+        assert a[name].tobytes() == b[name].tobytes(), name
+
+
+def _plan(seed: int) -> tuple[World, np.ndarray, np.ndarray, list[int]]:
+    """The robot driving and moving its arm, two people walking far from it: (world, the
+    actuators' ids, a plan of 20 steps, its runs)."""
+    rng = np.random.default_rng(seed)
+    world = _WORLD
+    world.reset((float(rng.uniform(-1, 1)), 0.0, float(rng.uniform(-3, 3))))
+    for k in range(2):
+        world.activate_pedestrian(k, float(rng.uniform(1.55, 1.85)))
+    far = rng.uniform(3.0, 5.0, size=(2, 2))
+    world.set_pedestrians(np.arange(2), far, rng.uniform(-3, 3, 2), np.c_[far, [0.8, 0.8]])
+    world.forward()
+    acts = Actuators(world)
+    acts.base.command(float(rng.uniform(-0.7, 0.7)), float(rng.uniform(-0.8, 0.8)))
+    acts.arm_target = acts.arm_target + rng.uniform(-0.5, 0.5, size=4)
+    world.advance_alone(acts.plan_ids, *acts.plan_runs(int(rng.integers(1, 40)), world.dt))
+    world.memo.clear()
+    plan, starts = acts.plan_runs(20, world.dt)
+    return world, acts.plan_ids, plan, starts
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), later=st.floats(0.0, 500.0))
+def test_remembered_step_is_the_step(seed: int, later: float) -> None:
+    world, ids, plan, starts = _plan(seed)
+    saved = world.integration_state()
+    world.memo.enabled = False
+    assert not world.advance_alone(ids, plan, starts)
+    stepped = _mjdata(world)
+    world.memo.enabled = True
+    world.set_integration_state(saved)
+    assert not world.advance_alone(ids, plan, starts)  # run, and stored
+    _same(_mjdata(world), stepped)
+    world.set_integration_state(saved)
+    assert world.advance_alone(ids, plan, starts)  # replayed
+    _same(_mjdata(world), stepped)
+    # Another time on the clock: the same step, replayed, ends as stepping it then ends.
+    world.set_integration_state(saved)
+    world.data.time += later
+    world.memo.enabled = False
+    world.advance_alone(ids, plan, starts)
+    stepped_later = _mjdata(world)
+    world.memo.enabled = True
+    world.set_integration_state(saved)
+    world.data.time += later
+    assert world.advance_alone(ids, plan, starts)
+    _same(_mjdata(world), stepped_later)
+
+
+def test_other_setpoints_or_state_miss() -> None:
+    world, ids, plan, starts = _plan(7)
+    saved = world.integration_state()
+    world.advance_alone(ids, plan, starts)
+    other = plan.copy()
+    other[:, 0] += 1e-12  # every row: the runs stay where they were
+    world.set_integration_state(saved)
+    assert not world.advance_alone(ids, other, starts)
+    world.set_integration_state(saved)
+    world.data.qvel[0] += 1e-15
+    assert not world.advance_alone(ids, plan, starts)
+
+
+def _record(world: World, trial: int) -> tuple[dict, dict[str, bytes]]:
+    """The trial's record (its wall time left out) and its recording's arrays, as bytes."""
+    loaded = scenario.load()
+    record, arrays = run_trial(loaded.scenario, "proposed", trial, 5, world=world)
+    record.pop("timing")
+    return record, {name: a.tobytes() for name, a in arrays.items()}
+
+
+def test_trial_on_a_remembering_world_is_the_plain_trial() -> None:
+    loaded = scenario.load()
+    slots = loaded.scenario.trial.pedestrian_slots
+    plain = World(loaded.scenario.hall, n_pedestrians=slots)
+    plain.memo.enabled = False
+    expected = [_record(plain, k) for k in (0, 1)]
+    assert plain.memo.hits == plain.memo.misses == 0
+    warm = World(loaded.scenario.hall, n_pedestrians=slots)
+    _record(warm, 2)  # steps of another trial: its pick-up is every trial's
+    got = [_record(warm, k) for k in (0, 1)]
+    assert warm.memo.hits > 0
+    assert got == expected
+
+
+def test_an_edited_model_is_forgotten() -> None:
+    world, ids, plan, starts = _plan(3)
+    world.advance_alone(ids, plan, starts)
+    assert len(world.memo) > 0
+    world.reset()
+    world.activate_pedestrian(0, 1.9)  # the pedestrians' shapes: kept
+    world.reset()
+    assert len(world.memo) > 0
+    world.model.geom_friction[world.robot_geoms()[0], 0] *= 1.5
+    world.reset()
+    assert len(world.memo) == 0
+    snap = world.snapshot()
+    world.advance_alone(ids, plan, starts)
+    world.model.dof_damping[-1] += 0.1
+    world.restore(snap)  # restore puts the shapes back, not this: forgotten
+    assert len(world.memo) == 0
+    world.model.dof_damping[-1] -= 0.1
+    world.model.geom_friction[world.robot_geoms()[0], 0] /= 1.5
+
+
+def test_warned_or_pushed_steps_are_not_stored() -> None:
+    world, ids, plan, starts = _plan(11)
+    world.data.xfrc_applied[world.robot_body, 0] = 5.0
+    assert not world.advance_alone(ids, plan, starts)
+    assert len(world.memo) == 0
+    world.data.xfrc_applied[:] = 0.0
+    world.data.qvel[0] = np.nan  # MuJoCo warns and resets the state
+    assert not world.advance_alone(ids, plan, starts)
+    assert len(world.memo) == 0
+    world.reset()
+
+
+def test_capacity_drops_the_least_recent() -> None:
+    world, ids, plan, starts = _plan(5)
+    memo = world.memo
+    memo.capacity = 3
+    saved = world.integration_state()
+    for k in range(5):
+        world.set_integration_state(saved)
+        world.data.qvel[0] = 1e-3 * k
+        world.advance_alone(ids, plan, starts)
+    assert len(memo) == 3
+    world.set_integration_state(saved)
+    world.data.qvel[0] = 0.0
+    assert not world.advance_alone(ids, plan, starts)  # the first went out
+    world.set_integration_state(saved)
+    world.data.qvel[0] = 4e-3
+    assert world.advance_alone(ids, plan, starts)
+    memo.capacity = 4096
