@@ -10,8 +10,10 @@ under ROBOT_ACCEL_BOUND, each person's travel in any direction. A watched contro
 its physics in one rollout call too, the moves between steps given beforehand, unless a hand
 reaches for the flyer in the clip (its path follows the flyer site), someone enters or leaves
 (the model changes after the first step), or a hand came near the flyer site (the step is
-run again one step at a time). This counts, over field-experiment trials of both conditions,
-the watched control steps and why they were watched:
+run again one step at a time). A control step nobody is watched in is replayed from the world's
+memo (`World.advance_alone`) when the world ran it from the same state before. This counts,
+over field-experiment trials of both conditions on one world (as an experiment's worker runs
+them), the watched control steps and why they were watched:
 
 - someone's body or hanging hand within the worst-case bound (what watched_rows tests);
 - only hands in motion (reaching, or on their way back) of people outside that bound;
@@ -19,8 +21,8 @@ the watched control steps and why they were watched:
   syncs (measured afterwards; the robot is then one 5 ms step on from where MuJoCo's collision
   test saw it, a few millimetres; in a step run in one rollout call, at its last sync only);
 
-then how many ran in one rollout call and why the others ran one step at a time, and the wall
-time per control step on each path."""
+then how many ran in one rollout call and why the others ran one step at a time, how many of
+the unwatched ones were replayed, and the wall time per control step on each path."""
 
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ from handing_sim.sim.stepper import (
     robot_within_tilt_bound,
 )
 from handing_sim.sim.trial import run_trial
+from handing_sim.sim.world import World
 
 
 class _Census:
@@ -115,6 +118,15 @@ class _Census:
 
         return wrapped
 
+    def alone(self, fn: Callable[..., bool]) -> Callable[..., bool]:
+        def wrapped(world: World, *args: Any) -> bool:
+            replayed = fn(world, *args)
+            if self.current is not None:
+                self.current["replayed"] = replayed
+            return replayed
+
+        return wrapped
+
     def advance(self, fn: Callable[..., None]) -> Callable[..., None]:
         def wrapped(stepper: Stepper, t: float, state: Any) -> Any:
             self.current = {
@@ -126,6 +138,7 @@ class _Census:
                 "scripted": False,
                 "reaching": False,
                 "coming_going": False,
+                "replayed": False,
             }
             try:
                 return fn(stepper, t, state)
@@ -137,11 +150,13 @@ class _Census:
 
 
 def _run(loaded: scenario.LoadedScenario, trials: int, seed: int) -> float:
+    """The trials on one new world (its memo empty at the start)."""
+    world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
     wall = 0.0
     for k in range(trials):
         for cond in ("proposed", "frontal"):
             t0 = time.perf_counter()
-            run_trial(loaded.scenario, cond, k, seed)
+            run_trial(loaded.scenario, cond, k, seed, world=world)
             wall += time.perf_counter() - t0
     return wall
 
@@ -154,16 +169,18 @@ def main() -> None:
     loaded = scenario.load()
     census = _Census()
     saved = (Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step)
-    run_scripted = Stepper._run_scripted
+    run_scripted, advance_alone = Stepper._run_scripted, World.advance_alone
     Stepper.watched_rows = census.rows(saved[0])  # type: ignore[method-assign]
     PedestrianBodies.sync = census.sync(saved[1])  # type: ignore[method-assign]
     Stepper.control_step = census.advance(saved[2])  # type: ignore[method-assign]
     Stepper._run_scripted = census.scripted(run_scripted)  # type: ignore[method-assign]
+    World.advance_alone = census.alone(advance_alone)  # type: ignore[method-assign]
     try:
         _run(loaded, args.trials, args.seed)
     finally:
         Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step = saved
         Stepper._run_scripted = run_scripted  # type: ignore[method-assign]
+        World.advance_alone = advance_alone  # type: ignore[method-assign]
     # The same trials again (the same control steps, in the same order), timed without the
     # census's own work at every sync.
     walls: list[float] = []
@@ -187,6 +204,8 @@ def main() -> None:
     per_step = [k for k, s in enumerate(steps) if s["syncs"] > 1]
     scripted = [k for k, s in enumerate(steps) if s["scripted"]]
     alone = [k for k, s in enumerate(steps) if s["syncs"] <= 1 and not s["scripted"]]
+    replayed = [k for k in alone if steps[k]["replayed"]]
+    run_alone = [k for k in alone if not steps[k]["replayed"]]
     watched = per_step + scripted
     bound = sum(steps[k]["bound"] for k in watched)
     hands_only = len(watched) - bound
@@ -204,6 +223,8 @@ def main() -> None:
     print(f"    a hand reaching for the flyer       {reaching:5d}  {reaching / n:6.1%}")
     print(f"    someone entering or leaving         {coming:5d}  {coming / n:6.1%}")
     print(f"    other (a hand near the flyer site)  {fallback:5d}  {fallback / n:6.1%}")
+    print(f"  nobody watched, MuJoCo alone          {len(alone):5d}  {len(alone) / n:6.1%}")
+    print(f"    replayed from the world's memo      {len(replayed):5d}  {len(replayed) / n:6.1%}")
 
     def mean_ms(ks: list[int]) -> float:
         return float(np.mean([walls[k] for k in ks])) * 1e3 if ks else 0.0
@@ -211,8 +232,8 @@ def main() -> None:
     print(
         f"physics steps of a control step (wall, mean, timed in a second run): "
         f"{mean_ms(per_step):.2f} ms on the per-step path, {mean_ms(scripted):.2f} ms in one "
-        f"rollout call with the watched people moved between steps, {mean_ms(alone):.2f} ms "
-        f"for MuJoCo alone; the trials' wall {wall:.2f} s"
+        f"rollout call with the watched people moved between steps, {mean_ms(run_alone):.2f} ms "
+        f"for MuJoCo alone, {mean_ms(replayed):.2f} ms replayed; the trials' wall {wall:.2f} s"
     )
 
 
