@@ -1,5 +1,6 @@
 """Soak: 500 trials in one worker process, resident memory after every 50 (no growth beyond a
-few MB: nothing is kept per trial in memory).
+few MB but the world's memo of control steps, which stops at 4,096 steps, about 12 MB: nothing
+else is kept per trial in memory).
 
     python benchmarks/soak.py [--trials 500]
 """

@@ -7,7 +7,10 @@ that an applied force drove."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -156,7 +159,10 @@ def test_an_edited_model_is_forgotten() -> None:
     world.model.geom_friction[world.robot_geoms()[0], 0] /= 1.5
 
 
-def test_warned_or_pushed_steps_are_not_stored() -> None:
+def test_warned_or_pushed_steps_are_not_stored(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     world, ids, plan, starts = _plan(11)
     world.data.xfrc_applied[world.robot_body, 0] = 5.0
     assert not world.advance_alone(ids, plan, starts)

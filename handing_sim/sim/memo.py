@@ -98,8 +98,8 @@ class StepMemo:
     """The control steps a world ran with nothing near the robot, by the state they started
     from and their setpoints: for each, the state its last physics step started from.
 
-    `capacity`: entries kept (least recently used first out; about 1.5 kB each with the
-    project's robot). `hits` and `misses` count lookups since construction."""
+    `capacity`: entries kept (least recently used first out; about 3 kB each with the
+    project's robot: 12 MB when full). `hits` and `misses` count lookups since construction."""
 
     def __init__(self, capacity: int = 4096) -> None:
         self.capacity = int(capacity)
