@@ -1,7 +1,7 @@
 """Why a trial's control steps watch people at every physics step, and which of those run the
 physics in one rollout call (`Stepper._run_scripted`) or one step at a time.
 
-    python benchmarks/per_step_path.py [--trials 4] [--seed 0]
+    python benchmarks/per_step_path.py [--trials 4] [--seed 0] [--scenario giver_study]
 
 A control step in which `Stepper.watched_rows` names anyone moves those people at every
 physics step; else MuJoCo runs its 20 steps alone in one call. That test is decided before the
@@ -12,8 +12,9 @@ reaches for the flyer in the clip (its path follows the flyer site), someone ent
 (the model changes after the first step), or a hand came near the flyer site (the step is
 run again one step at a time). A control step nobody is watched in is replayed from the world's
 memo (`World.advance_alone`) when the world ran it from the same state before. This counts,
-over field-experiment trials of both conditions on one world (as an experiment's worker runs
-them), the watched control steps and why they were watched:
+over field-experiment trials of both conditions (or, with `--scenario giver_study`, the human
+givers' trials of the four strategies) on one world (as a worker runs them), the watched
+control steps and why they were watched:
 
 - someone's body or hanging hand within the worst-case bound (what watched_rows tests);
 - only hands in motion (reaching, or on their way back) of people outside that bound;
@@ -44,6 +45,7 @@ from handing_sim.sim.stepper import (
 )
 from handing_sim.sim.trial import run_trial
 from handing_sim.sim.world import World
+from handing_sim.studies.giver_study import STRATEGIES
 
 
 class _Census:
@@ -149,12 +151,15 @@ class _Census:
         return wrapped
 
 
-def _run(loaded: scenario.LoadedScenario, trials: int, seed: int) -> float:
+def _run(
+    loaded: scenario.LoadedScenario, trials: int, seed: int, conditions: tuple[str, ...]
+) -> float:
     """The trials on one new world (its memo empty at the start)."""
-    world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
+    sc = loaded.scenario
+    world = World(sc.hall, n_pedestrians=sc.trial.pedestrian_slots, scene=sc.scenario.scene)
     wall = 0.0
     for k in range(trials):
-        for cond in ("proposed", "frontal"):
+        for cond in conditions:
             t0 = time.perf_counter()
             run_trial(loaded.scenario, cond, k, seed, world=world)
             wall += time.perf_counter() - t0
@@ -165,8 +170,12 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scenario", default=None, help="a shipped scenario or a TOML path")
     args = parser.parse_args()
-    loaded = scenario.load()
+    loaded = scenario.load(args.scenario)
+    conditions: tuple[str, ...] = ("proposed", "frontal")
+    if loaded.scenario.name == "giver_study":
+        conditions = tuple(STRATEGIES)
     census = _Census()
     saved = (Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step)
     run_scripted, advance_alone = Stepper._run_scripted, World.advance_alone
@@ -176,7 +185,7 @@ def main() -> None:
     Stepper._run_scripted = census.scripted(run_scripted)  # type: ignore[method-assign]
     World.advance_alone = census.alone(advance_alone)  # type: ignore[method-assign]
     try:
-        _run(loaded, args.trials, args.seed)
+        _run(loaded, args.trials, args.seed, conditions)
     finally:
         Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step = saved
         Stepper._run_scripted = run_scripted  # type: ignore[method-assign]
@@ -194,7 +203,7 @@ def main() -> None:
 
     Stepper.control_step = timed  # type: ignore[method-assign]
     try:
-        wall = _run(loaded, args.trials, args.seed)
+        wall = _run(loaded, args.trials, args.seed, conditions)
     finally:
         Stepper.control_step = saved[2]  # type: ignore[method-assign]
     steps = census.steps
@@ -213,7 +222,7 @@ def main() -> None:
     reaching = sum(steps[k]["reaching"] for k in per_step)
     coming = sum(steps[k]["coming_going"] and not steps[k]["reaching"] for k in per_step)
     fallback = len(per_step) - reaching - coming
-    print(f"{2 * args.trials} trials, {n} control steps after the warm-up")
+    print(f"{len(conditions) * args.trials} trials, {n} control steps after the warm-up")
     print(f"  someone watched at every physics step {len(watched):5d}  {len(watched) / n:6.1%}")
     print(f"    someone within the worst-case bound {bound:5d}  {bound / n:6.1%}")
     print(f"    only hands in motion, farther       {hands_only:5d}  {hands_only / n:6.1%}")

@@ -8,14 +8,16 @@ touch the robot (`Stepper.watched_rows` proves that for a control step) and ever
 geom collides with nothing, a control step that starts from a state the world started from
 before, with the same setpoints, ends in the state it ended in then, bit for bit, wherever the
 people are and whatever the clock says. Trials repeat such steps often: every trial's pick-up
-starts from the same keyframe and runs the same arm motion, and the robot then waits at home,
-standing, from the same state, until someone comes.
+starts from the same keyframe and runs the same arm motion, and a robot that then waits at home
+for someone to come often does so from the same state.
 
 A remembered step is replayed as its last physics step alone, from the state it started from:
 MuJoCo then computes every derived quantity (positions, contacts, sensors, the warm start) as
-the original last step did, so mjData after the replay equals mjData after the original, and
-the 19 steps before it are skipped. Time is not part of the key (nothing in the model depends
-on it); the clock is advanced by the same additions MuJoCo makes. tests/test_step_memo.py
+the original last step did, so mjData after the replay equals mjData after the original in
+every state and derived field (MuJoCo's own counters of memory use and time aside), and the 19
+steps before it are skipped. Time is not part of the key (nothing in the model depends on it,
+and the project installs no MuJoCo callback); the clock is advanced by the same additions
+MuJoCo makes. tests/test_step_memo.py
 checks replays against stepping on random plans and whole trials with and without the memo.
 
 The memo assumes that nothing edits the model between the world's resets but the world itself
