@@ -5,8 +5,9 @@ trials) in wall seconds with 1 and 2 workers.
     python benchmarks/trial.py [--trials 4] [--skip-experiment] [--warmup drawn|simulated]
 
 Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
-mj_step inside the trial (with the rollout calls that run some control steps' physics steps),
-and everything else (crowd, tracker, controller, recording, coder).
+mj_step inside the trial (with the rollout calls that run some control steps' physics steps,
+and the single steps that replay a remembered control step), and everything else (crowd,
+tracker, controller, recording, coder); and how many control steps the world's memo replayed.
 Three floors for the robot's simulated time: the trial's own mj_step time, the per-step cost of
 benchmarks/physics.py's 30-pedestrian hall (measured right after each trial, since a shared
 machine's speed drifts by a factor of two within minutes), and mj_step alone on a fresh, empty
@@ -191,6 +192,11 @@ def main() -> None:
         print(f"  {name:30} {part:6.2f} s  {part / wall:4.0%}")
     rest = wall - warm - shown
     print(f"  {'controller, actuators, loop':30} {rest:6.2f} s  {rest / wall:4.0%}")
+    memo = world.memo
+    print(
+        f"  the world's memo replayed {memo.hits} of the {memo.hits + memo.misses} control "
+        "steps nobody was watched in (World.advance_alone)"
+    )
     shared_pairs(loaded, world, args.trials, {**totals, "phys": phys})
     if not args.skip_experiment:
         paper_size(loaded)
