@@ -40,7 +40,7 @@ __all__ = ["MEMO_SPEC", "StepMemo", "model_fingerprint"]
 _S = mujoco.mjtState
 # Everything mj_step reads of mjData but the clock, the mocap poses (placed by the stepper:
 # they change no contact while nobody is near) and the applied forces (nothing here applies
-# any; a step with an applied force is never remembered, see `StepMemo.usable`).
+# any; `World.advance_alone` neither looks up nor stores a step while one is applied).
 MEMO_SPEC = int(_S.mjSTATE_INTEGRATION) & ~int(
     _S.mjSTATE_TIME
     | _S.mjSTATE_MOCAP_POS
