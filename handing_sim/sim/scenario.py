@@ -70,7 +70,9 @@ class TrialConfig:
     home_x: float = bounded(0.0, -100.0, 100.0, "m")
     home_y: float = bounded(0.0, -50.0, 50.0, "m")
     home_yaw: float = bounded(1.5707963, -6.2832, 6.2832, "rad")
-    pedestrian_slots: int = bounded(40, 1, 200, "", "MuJoCo pedestrian bodies (pool size)")
+    pedestrian_slots: int = bounded(
+        40, 1, 200, "", "the most people in the hall at once (MuJoCo's pool of pedestrian bodies)"
+    )
 
 
 @dataclass(frozen=True)

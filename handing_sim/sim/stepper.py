@@ -134,6 +134,11 @@ def robot_within_tilt_bound(world: World) -> bool:
 
 
 # ---------------------------------------------------------------------- the pedestrians' bodies
+class PoolFull(ValueError):
+    """More people in the hall than the world has pedestrian bodies (a world built with fewer
+    than the scenario's `pedestrian_slots`: the trial can run again on a larger one)."""
+
+
 class SlotPool:
     """Which MuJoCo pedestrian slot each person in the hall occupies: a person takes the lowest
     free slot on entering and frees it on leaving (those who left are freed before anyone
@@ -158,7 +163,7 @@ class SlotPool:
         for pid, height in zip(state.ids.tolist(), state.heights.tolist(), strict=True):
             if pid not in self.slot_of:
                 if not self._free:
-                    raise ValueError(
+                    raise PoolFull(
                         f"{len(state)} people in the hall; the world's pool holds "
                         f"{len(self.slot_of) + len(self._free)}"
                     )

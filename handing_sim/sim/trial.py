@@ -143,7 +143,7 @@ class TrialSession:
             flow=scenario.pedestrians,
             params=self.params,
             rng=self.flow_rng,
-            capacity=world.n_pedestrians,
+            capacity=scenario.trial.pedestrian_slots,
             time_slot=self.time_slot,
         )
         self.tracker = PeopleTracker(
@@ -199,7 +199,7 @@ class TrialSession:
             self.flow_rng,
             spacing=self.params.pair.spacing.value,
             goal_radius=loco.goal_radius.value,
-            capacity=self.world.n_pedestrians,
+            capacity=self.scenario.trial.pedestrian_slots,
         ):
             self.crowd.enter_walking(walking.group, walking.xy, seen)  # type: ignore[attr-defined]
         return t0

@@ -46,7 +46,14 @@ _WORKER: dict[str, Any] = {}
 
 def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams | None) -> None:
     _WORKER.clear()
-    _WORKER.update(scenario=scenario, seed=master_seed, params=params, world=None, prefixes=None)
+    _WORKER.update(
+        scenario=scenario,
+        seed=master_seed,
+        params=params,
+        world=None,
+        full_world=None,
+        prefixes=None,
+    )
 
 
 def groups(tasks: Iterable[Task]) -> Iterator[list[Task]]:
@@ -107,31 +114,57 @@ def watched(initializer: Callable[..., None], *args: Any) -> None:
     initializer(*args)
 
 
+# Pedestrian bodies of a worker's world. Every body, parked or not, costs MuJoCo its kinematics
+# at every physics step (the scenarios' 40 slots: about a fifth of a step), and the field hall
+# held at most 16 people at once in 60 trials, the givers' corridor 12. A trial that meets more
+# people than that runs again on a second world with the scenario's whole pool, kept beside the
+# first for the next such trial. Records depend on the crowd's capacity (the scenario's
+# `pedestrian_slots`), not on the number of bodies (tests/test_worker_pool.py).
+FIRST_POOL = 20
+
+
+def _world(scenario: Scenario, bodies: int) -> Any:
+    from handing_sim.sim.world import World  # MuJoCo loads once, on first use
+
+    return World(scenario.hall, n_pedestrians=bodies, scene=scenario.scenario.scene)
+
+
 def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.ndarray] | None]:
-    from handing_sim.sim.trial import PrefixCache, run_trial  # MuJoCo loads once, on first use
-    from handing_sim.sim.world import World
+    from handing_sim.sim.stepper import PoolFull
+    from handing_sim.sim.trial import PrefixCache, run_trial
 
     scenario: Scenario = _WORKER["scenario"]
+    slots = scenario.trial.pedestrian_slots
     if _WORKER.get("prefixes") is None:
         _WORKER["prefixes"] = PrefixCache()
     if _WORKER["world"] is None:
-        _WORKER["world"] = World(
-            scenario.hall,
-            n_pedestrians=scenario.trial.pedestrian_slots,
-            scene=scenario.scenario.scene,
-        )
+        _WORKER["world"] = _world(scenario, min(FIRST_POOL, slots))
+    # The conditions of a trial meet nearly the same crowd (the same arrivals): after one of
+    # them needed the whole pool, the others start on it.
+    crowded = _WORKER.get("crowded") == task.trial and _WORKER.get("full_world") is not None
+    world = _WORKER["full_world"] if crowded else _WORKER["world"]
     try:
-        record, arrays = run_trial(
-            scenario,
-            task.condition,
-            task.trial,
-            _WORKER["seed"],
-            _WORKER["params"],
-            world=_WORKER["world"],
-            prefixes=_WORKER["prefixes"],
-        )
+        while True:
+            try:
+                record, arrays = run_trial(
+                    scenario,
+                    task.condition,
+                    task.trial,
+                    _WORKER["seed"],
+                    _WORKER["params"],
+                    world=world,
+                    prefixes=_WORKER["prefixes"],
+                )
+                break
+            except PoolFull:
+                if world.n_pedestrians >= slots:
+                    raise
+                if _WORKER.get("full_world") is None:
+                    _WORKER["full_world"] = _world(scenario, slots)
+                world = _WORKER["full_world"]
+                _WORKER["crowded"] = task.trial
     except Exception as exc:  # a broken trial must cost only itself
-        _WORKER["world"] = None  # rebuild: the world may be in a bad state
+        _WORKER["world"] = _WORKER["full_world"] = None  # rebuilt: they may be in a bad state
         _WORKER["prefixes"] = None
         record = {
             "condition": task.condition,
