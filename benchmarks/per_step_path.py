@@ -111,21 +111,14 @@ class _Census:
 
         return wrapped
 
-    def scripted(self, fn: Callable[..., bool]) -> Callable[..., bool]:
-        def wrapped(stepper: Stepper, *args: Any) -> bool:
-            ran = fn(stepper, *args)
+    def flag(self, key: str, fn: Callable[..., bool]) -> Callable[..., bool]:
+        """`fn` (a method answering whether its shortcut ran), its answer kept as `key`."""
+
+        def wrapped(owner: Any, *args: Any) -> bool:
+            ran = fn(owner, *args)
             if self.current is not None:
-                self.current["scripted"] = ran
+                self.current[key] = ran
             return ran
-
-        return wrapped
-
-    def alone(self, fn: Callable[..., bool]) -> Callable[..., bool]:
-        def wrapped(world: World, *args: Any) -> bool:
-            replayed = fn(world, *args)
-            if self.current is not None:
-                self.current["replayed"] = replayed
-            return replayed
 
         return wrapped
 
@@ -182,8 +175,8 @@ def main() -> None:
     Stepper.watched_rows = census.rows(saved[0])  # type: ignore[method-assign]
     PedestrianBodies.sync = census.sync(saved[1])  # type: ignore[method-assign]
     Stepper.control_step = census.advance(saved[2])  # type: ignore[method-assign]
-    Stepper._run_scripted = census.scripted(run_scripted)  # type: ignore[method-assign]
-    World.advance_alone = census.alone(advance_alone)  # type: ignore[method-assign]
+    Stepper._run_scripted = census.flag("scripted", run_scripted)  # type: ignore[method-assign]
+    World.advance_alone = census.flag("replayed", advance_alone)  # type: ignore[method-assign]
     try:
         _run(loaded, args.trials, args.seed, conditions)
     finally:

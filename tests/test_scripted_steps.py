@@ -10,6 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from _mjdata import mjdata
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,31 +21,6 @@ from handing_sim.sim.trial import run_trial
 from handing_sim.sim.world import World
 
 _WORLD = World(n_pedestrians=4)
-# What the next physics steps and the world's readers use of mjData.
-_FIELDS = (
-    "time",
-    "qpos",
-    "qvel",
-    "act",
-    "qacc_warmstart",
-    "ctrl",
-    "mocap_pos",
-    "mocap_quat",
-    "xpos",
-    "site_xpos",
-    "site_xmat",
-    "sensordata",
-    "qacc",
-)
-
-
-def _mjdata(world: World) -> dict[str, np.ndarray]:
-    d = world.data
-    out = {name: np.array(getattr(d, name)).copy() for name in _FIELDS}
-    out["contacts"] = d.contact.geom[: d.ncon].copy()
-    out["contact_dist"] = d.contact.dist[: d.ncon].copy()
-    out["warnings"] = d.warning.number.copy()
-    return out
 
 
 def _setup(seed: int) -> tuple[World, Actuators, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -91,12 +67,12 @@ def test_scripted_steps_equal_single_steps(seed: int) -> None:
         sites.append(world.hand_position())
         if k < len(plan) - 1:
             world.place_pedestrian_points(ids, points[k], quat)
-    plain = _mjdata(world)
+    plain = mjdata(world)
     world.set_integration_state(start)
     scripted_sites = world.advance_scripted(
         acts.plan_ids, plan, ids, points, quat, flyer_sites=True
     )
-    scripted = _mjdata(world)
+    scripted = mjdata(world)
     for name, value in plain.items():
         np.testing.assert_array_equal(scripted[name], value, err_msg=name)
     np.testing.assert_array_equal(scripted_sites, np.array(sites))
@@ -118,11 +94,11 @@ def test_returning_to_an_integration_state_steps_on_the_same() -> None:
     world.advance_scripted(acts.plan_ids, plan[:5], ids, points[:4], quat)
     saved = world.integration_state()
     world.advance_scripted(acts.plan_ids, plan[5:], ids, points[5:], quat)
-    first = _mjdata(world)
+    first = mjdata(world)
     world.set_integration_state(saved)
     mujoco.mj_forward(world.model, world.data)  # derived fields from elsewhere: overwritten
     world.advance_scripted(acts.plan_ids, plan[5:], ids, points[5:], quat)
-    again = _mjdata(world)
+    again = mjdata(world)
     for name, value in first.items():
         np.testing.assert_array_equal(again[name], value, err_msg=name)
 

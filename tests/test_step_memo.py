@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _mjdata import mjdata
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,34 +21,12 @@ from handing_sim.sim.trial import run_trial
 from handing_sim.sim.world import World
 
 _WORLD = World(n_pedestrians=3)
-_FIELDS = (
-    "time",
-    "qpos",
-    "qvel",
-    "act",
-    "qacc_warmstart",
-    "ctrl",
-    "mocap_pos",
-    "mocap_quat",
-    "xpos",
-    "xquat",
-    "site_xpos",
-    "site_xmat",
-    "geom_xpos",
-    "sensordata",
-    "qacc",
-    "qfrc_constraint",
-    "actuator_force",
-)
+# Besides what tests/_mjdata.py copies: what a replayed last step must also leave as it was.
+_EXTRA = ("xquat", "geom_xpos", "qfrc_constraint", "actuator_force")
 
 
 def _mjdata(world: World) -> dict[str, np.ndarray]:
-    d = world.data
-    out = {name: np.array(getattr(d, name)).copy() for name in _FIELDS}
-    out["contacts"] = d.contact.geom[: d.ncon].copy()
-    out["contact_dist"] = d.contact.dist[: d.ncon].copy()
-    out["warnings"] = d.warning.number.copy()
-    return out
+    return mjdata(world, _EXTRA)
 
 
 def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:

@@ -17,8 +17,8 @@ the original last step did, so mjData after the replay equals mjData after the o
 every state and derived field (MuJoCo's own counters of memory use and time aside), and the 19
 steps before it are skipped. Time is not part of the key (nothing in the model depends on it,
 and the project installs no MuJoCo callback); the clock is advanced by the same additions
-MuJoCo makes. tests/test_step_memo.py
-checks replays against stepping on random plans and whole trials with and without the memo.
+MuJoCo makes. tests/test_step_memo.py checks replays against stepping on random plans and
+whole trials with and without the memo.
 
 The memo assumes that nothing edits the model between the world's resets but the world itself
 (the pedestrians' shapes, which cannot reach the robot): `World.reset` and `World.restore`
@@ -53,9 +53,8 @@ MEMO_SPEC = int(_S.mjSTATE_INTEGRATION) & ~int(
 def model_fingerprint(model: mujoco.MjModel, skip_geoms: Iterable[int] = ()) -> bytes:
     """A digest of every array and option of `model`, leaving out the rows of `skip_geoms` in
     the geom fields the world edits at run time (the pedestrians' shapes)."""
-    skip = np.asarray(sorted(set(int(g) for g in skip_geoms)), dtype=int)
     keep = np.ones(model.ngeom, dtype=bool)
-    keep[skip] = False
+    keep[np.fromiter(skip_geoms, dtype=int)] = False
     digest = hashlib.blake2b(digest_size=16)
     for name in _model_arrays(model):
         value = getattr(model, name)

@@ -32,7 +32,6 @@ ones only:
 from __future__ import annotations
 
 import copy
-import itertools
 import math
 import weakref
 from collections.abc import Sequence
@@ -702,9 +701,7 @@ class Stepper:
         # The shortcut: runs of equal rows in one mj_step call.
         if starts is None:
             starts = [0, *(np.flatnonzero((plan[1:n] != plan[: n - 1]).any(axis=1)) + 1).tolist()]
-        for k, end in itertools.pairwise([*starts, n]):
-            world.write_ctrl(ids, plan[k])
-            world.advance(end - k)
+        world.advance_runs(ids, plan, starts)
 
     def drive(self, n: int = 1) -> None:
         """`n` physics steps of the robot alone (the pedestrians stay where they are), then the

@@ -285,7 +285,7 @@ class World:
         if not (memo.enabled and self._memo_sound and n) or (
             d.qfrc_applied.any() or d.xfrc_applied.any()
         ):
-            self._advance_runs(ctrl_ids, plan, starts, n)
+            self.advance_runs(ctrl_ids, plan, starts)
             return False
         state = self._memo_state
         mujoco.mj_getState(m, d, state, MEMO_SPEC)
@@ -300,7 +300,7 @@ class World:
             mujoco.mj_step(m, d)
             return True
         seen = self._warn_count.tobytes()
-        self._advance_runs(ctrl_ids, plan, starts, n - 1)
+        self.advance_runs(ctrl_ids, plan, starts, n - 1)
         # The last row is written by the runs above if its run began earlier.
         if starts[-1] == n - 1:
             self._ctrl[ctrl_ids] = plan[n - 1]
@@ -311,10 +311,13 @@ class World:
             memo.put(key, last_start)
         return False
 
-    def _advance_runs(
-        self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int], n: int
+    def advance_runs(
+        self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int], n: int | None = None
     ) -> None:
-        """The first `n` rows of `plan`, one mj_step call per run of equal rows."""
+        """The physics steps of the first `n` rows of `plan` (all by default), no checks: for
+        each run of equal rows (`starts`: where they begin), its row written to the setpoints
+        `ctrl_ids` and one mj_step call through it."""
+        n = len(plan) if n is None else n
         ctrl = self._ctrl
         for k, end in zip(starts, [*starts[1:], len(plan)], strict=True):
             if k >= n:

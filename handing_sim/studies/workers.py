@@ -52,6 +52,7 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
         params=params,
         world=None,
         full_world=None,
+        crowded=None,  # the last trial that needed the full world
         prefixes=None,
     )
 
@@ -141,7 +142,7 @@ def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.n
         _WORKER["world"] = _world(scenario, min(FIRST_POOL, slots))
     # The conditions of a trial meet nearly the same crowd (the same arrivals): after one of
     # them needed the whole pool, the others start on it.
-    crowded = _WORKER.get("crowded") == task.trial and _WORKER.get("full_world") is not None
+    crowded = _WORKER["crowded"] == task.trial and _WORKER["full_world"] is not None
     world = _WORKER["full_world"] if crowded else _WORKER["world"]
     try:
         while True:
@@ -159,7 +160,7 @@ def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.n
             except PoolFull:
                 if world.n_pedestrians >= slots:
                     raise
-                if _WORKER.get("full_world") is None:
+                if _WORKER["full_world"] is None:
                     _WORKER["full_world"] = _world(scenario, slots)
                 world = _WORKER["full_world"]
                 _WORKER["crowded"] = task.trial
