@@ -1,6 +1,7 @@
 """A control step the world remembers (`World.advance_alone`, handing_sim.sim.memo) ends where
 stepping it ends, bit for bit: the whole of mjData that the next steps and the readers use,
-whether the step was run and stored or replayed, and at another time on the clock. A trial on
+whether the step was run (on the robot alone, then in the world) and stored or replayed, and at
+another time on the clock. A trial on
 a world whose memo holds other trials' steps is the trial on a fresh world without the memo.
 The memo forgets its steps when the model is edited, and never stores a step that warned or
 that an applied force drove."""
@@ -40,6 +41,7 @@ def _plan(seed: int) -> tuple[World, np.ndarray, np.ndarray, list[int]]:
     actuators' ids, a plan of 20 steps, its runs)."""
     rng = np.random.default_rng(seed)
     world = _WORLD
+    world.memo.clear()  # forgotten; the reset's check of the model trusts it again
     world.reset((float(rng.uniform(-1, 1)), 0.0, float(rng.uniform(-3, 3))))
     for k in range(2):
         world.activate_pedestrian(k, float(rng.uniform(1.55, 1.85)))
@@ -49,8 +51,8 @@ def _plan(seed: int) -> tuple[World, np.ndarray, np.ndarray, list[int]]:
     acts = Actuators(world)
     acts.base.command(float(rng.uniform(-0.7, 0.7)), float(rng.uniform(-0.8, 0.8)))
     acts.arm_target = acts.arm_target + rng.uniform(-0.5, 0.5, size=4)
+    # A first step from another state, remembered under another key: the next one misses.
     world.advance_alone(acts.plan_ids, *acts.plan_runs(int(rng.integers(1, 40)), world.dt))
-    world.memo.clear()
     plan, starts = acts.plan_runs(20, world.dt)
     return world, acts.plan_ids, plan, starts
 
@@ -81,6 +83,39 @@ def test_remembered_step_is_the_step(seed: int, later: float) -> None:
     world.data.time += later
     assert world.advance_alone(ids, plan, starts)
     _same(_mjdata(world), stepped_later)
+
+
+def test_a_step_run_on_the_robot_alone_is_the_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A step the memo does not hold runs all but its last physics step on the robot alone
+    (the scene without pedestrian bodies), and ends as stepping this world ends; after an edit
+    of the model announced by `memo.clear()`, it runs here (the robot alone is the model as
+    built), and ends as stepping the edited model ends."""
+    used: list[bool] = []
+    alone = World._advance_robot_alone
+
+    def spy(self: World, *args: object) -> bool:
+        used.append(alone(self, *args))  # type: ignore[arg-type]
+        return used[-1]
+
+    monkeypatch.setattr(World, "_advance_robot_alone", spy)
+    for edited in (False, True):
+        world, ids, plan, starts = _plan(17)
+        if edited:
+            world.model.dof_damping[-1] += 0.1
+            world.memo.clear()
+        saved = world.integration_state()
+        world.memo.enabled = False
+        world.advance_alone(ids, plan, starts)
+        stepped = _mjdata(world)
+        world.memo.enabled = True
+        world.set_integration_state(saved)
+        used.clear()
+        assert not world.advance_alone(ids, plan, starts)
+        assert used == [not edited]
+        _same(_mjdata(world), stepped)
+        if edited:
+            world.model.dof_damping[-1] -= 0.1
+            world.reset()
 
 
 def test_other_setpoints_or_state_miss() -> None:
@@ -143,13 +178,18 @@ def test_warned_or_pushed_steps_are_not_stored(
 ) -> None:
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     world, ids, plan, starts = _plan(11)
+    held = len(world.memo)  # _plan's first step
     world.data.xfrc_applied[world.robot_body, 0] = 5.0
     assert not world.advance_alone(ids, plan, starts)
-    assert len(world.memo) == 0
+    assert len(world.memo) == held
     world.data.xfrc_applied[:] = 0.0
-    world.data.qvel[0] = np.nan  # MuJoCo warns and resets the state
+    # MuJoCo warns and resets the state: on the robot alone first, then here, where the step
+    # warns as it did before.
+    world.data.qvel[0] = np.nan
+    warnings = world.data.warning.number.copy()
     assert not world.advance_alone(ids, plan, starts)
-    assert len(world.memo) == 0
+    assert len(world.memo) == held
+    assert (world.data.warning.number > warnings).any()
     world.reset()
 
 

@@ -109,19 +109,28 @@ class StepMemo:
         self.misses = 0
         self._table: OrderedDict[bytes, np.ndarray] = OrderedDict()
         self._fingerprint: bytes | None = None
+        self._cleared = False
 
     def __len__(self) -> int:
         return len(self._table)
 
+    @property
+    def fingerprint(self) -> bytes | None:
+        """The model's fingerprint at the last check; None after `clear` (the model may have
+        been edited since) until the next check."""
+        return None if self._cleared else self._fingerprint
+
     def clear(self) -> None:
         """Forget every step (after an edit of the model)."""
         self._table.clear()
+        self._cleared = True
 
     def check_model(self, fingerprint: bytes) -> None:
         """Forget every step if the model's `fingerprint` changed since the last check."""
         if fingerprint != self._fingerprint:
             self._table.clear()
             self._fingerprint = fingerprint
+        self._cleared = False
 
     def get(self, key: bytes) -> np.ndarray | None:
         """The state the remembered step's last physics step started from (MEMO_SPEC), or

@@ -179,6 +179,11 @@ class World:
         mocap_geom = m.body_mocapid[m.geom_bodyid] >= 0
         mocap_geom[self._ped_geoms] = False
         self._memo_sound = not (m.geom_contype[mocap_geom] | m.geom_conaffinity[mocap_geom]).any()
+        # The robot alone (the same scene without pedestrian bodies), for the physics steps of
+        # those control steps that no step before it (advance_alone): built on first use, and
+        # used only while the model is the one built here (its fingerprint, now).
+        self._alone: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        self._built_as = model_fingerprint(m, self._ped_geoms)
 
     @property
     def robot_body(self) -> int:
@@ -300,7 +305,8 @@ class World:
             mujoco.mj_step(m, d)
             return True
         seen = self._warn_count.tobytes()
-        self.advance_runs(ctrl_ids, plan, starts, n - 1)
+        if not self._advance_robot_alone(ctrl_ids, plan, starts, state):
+            self.advance_runs(ctrl_ids, plan, starts, n - 1)
         # The last row is written by the runs above if its run began earlier.
         if starts[-1] == n - 1:
             self._ctrl[ctrl_ids] = plan[n - 1]
@@ -310,6 +316,44 @@ class World:
         if self._warn_count.tobytes() == seen:  # a step that warned is never replayed
             memo.put(key, last_start)
         return False
+
+    def _advance_robot_alone(
+        self,
+        ctrl_ids: np.ndarray,
+        plan: np.ndarray,
+        starts: list[int],
+        state: np.ndarray,
+    ) -> bool:
+        """All but the last of `advance_alone`'s physics steps, from `state` (this world's
+        MEMO_SPEC state now; overwritten), on the robot alone: the same scene without
+        pedestrian bodies, which cost MuJoCo their kinematics and collision tests at every
+        step. With nobody able to touch the robot they change nothing a step computes of it
+        (handing_sim.sim.memo), so the robot alone ends in the same state, bit for bit
+        (tests/test_step_memo.py): that state goes into this world, whose clock moves by the
+        same additions. False, and nothing changed, where it cannot be used: a model edited
+        since it was built, or a step that warned."""
+        n = len(plan)
+        if n < 2 or self.memo.fingerprint != self._built_as:
+            return False
+        if self._alone is None:
+            alone = build_model(self.geometry, 0, self.scene_path)
+            self._alone = (alone, mujoco.MjData(alone))
+        am, ad = self._alone
+        mujoco.mj_setState(am, ad, state, MEMO_SPEC)
+        ad.time = self.data.time
+        seen = ad.warning.number.tobytes()
+        ctrl = ad.ctrl
+        for k, end in zip(starts, [*starts[1:], n], strict=True):
+            if k >= n - 1:
+                break
+            ctrl[ctrl_ids] = plan[k]
+            mujoco.mj_step(am, ad, min(end, n - 1) - k)
+        if ad.warning.number.tobytes() != seen:
+            return False
+        mujoco.mj_getState(am, ad, state, MEMO_SPEC)
+        mujoco.mj_setState(self.model, self.data, state, MEMO_SPEC)
+        self.data.time = ad.time
+        return True
 
     def advance_runs(
         self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int], n: int | None = None
