@@ -7,6 +7,8 @@ import copy
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.crowd import Crowd
@@ -133,6 +135,51 @@ def test_robot_radius_inflated_only_while_closing():
     assert loco.robot_radius_for(people) == pytest.approx(0.3)
     loco.set_robot(np.array([3.0, 0.7]), np.array([0.5, 0.0]), 0.3)
     assert loco.robot_radius_for(people) == pytest.approx(0.3)
+
+
+def _radius_by_arrays(loco: Locomotion, people_xy: np.ndarray) -> float:
+    """`robot_radius_for` as the arrays compute it (numpy's hypot and matmul)."""
+    p = loco.params
+    if np.hypot(*loco.robot_vel) * (1.0 + 1e-9) < p.robot_toward_speed.value:
+        return loco.robot_base_radius
+    d = people_xy - loco.robot_xy
+    dist = np.hypot(d[:, 0], d[:, 1])
+    near = (dist > 1e-6) & (dist <= p.neighbor_dist.value)
+    if not near.any():
+        return loco.robot_base_radius
+    toward = (d[near] @ loco.robot_vel) / dist[near]
+    inflated = np.max(toward) > p.robot_toward_speed.value
+    return loco.robot_base_radius + (p.robot_inflation.value if inflated else 0.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    n=st.integers(1, 20),
+    seed=st.integers(0, 2**31 - 1),
+    speed=st.sampled_from([0.0, 0.2, 0.25, 0.3, 0.5, 0.7]),
+    on_bounds=st.booleans(),
+)
+def test_robot_radius_of_a_few_people_is_the_arrays(
+    n: int, seed: int, speed: float, on_bounds: bool
+) -> None:
+    """The plain-float test for a few people decides as the arrays do, on random crowds and on
+    people placed exactly at the neighbour range or closed on at exactly the threshold."""
+    rng = np.random.default_rng(seed)
+    loco = Locomotion(G, P.locomotion)
+    heading = rng.uniform(-np.pi, np.pi)
+    vel = speed * np.array([np.cos(heading), np.sin(heading)])
+    robot = rng.uniform(-3, 3, 2)
+    loco.set_robot(robot, vel, 0.3)
+    people = robot + rng.uniform(-8, 8, (n, 2))
+    if on_bounds:
+        reach, threshold = P.locomotion.neighbor_dist.value, P.locomotion.robot_toward_speed.value
+        angles = rng.uniform(-np.pi, np.pi, n)
+        people = robot + reach * np.c_[np.cos(angles), np.sin(angles)]
+        if speed > 0:  # closed on at the threshold: the angle whose cosine is threshold/speed
+            c = min(threshold / speed, 1.0)
+            a = heading + np.arccos(c)
+            people[0] = robot + 0.5 * reach * np.array([np.cos(a), np.sin(a)])
+    assert loco.robot_radius_for(people) == _radius_by_arrays(loco, people)
 
 
 def test_agents_are_recycled():

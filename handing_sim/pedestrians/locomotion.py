@@ -31,6 +31,12 @@ from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.params import LocomotionParams
 
 _PARK = 1.0e5  # m: parked agents sit this far away, spaced apart, out of everyone's reach
+# Up to this many people, `Locomotion.robot_radius_for` tests them in plain floats (a field
+# hall's few people cost more in numpy calls than in arithmetic), deciding as the arrays do
+# wherever no value lies within _MARGIN (relative) of a bound: hypot and a dot product round
+# differently by a few units of 1e-16 at most.
+_FEW = 16
+_MARGIN = 1e-9
 
 
 class Locomotion:
@@ -147,6 +153,10 @@ class Locomotion:
         vx, vy = self.robot_vel.tolist()
         if math.sqrt(vx * vx + vy * vy) * (1.0 + 1e-9) < p.robot_toward_speed.value:
             return self.robot_base_radius
+        if len(people_xy) <= _FEW:
+            closing = self._closing(people_xy.tolist(), vx, vy)
+            if closing is not None:
+                return self.robot_base_radius + (p.robot_inflation.value if closing else 0.0)
         d = people_xy - self.robot_xy
         dist = np.hypot(d[:, 0], d[:, 1])
         near = (dist > 1e-6) & (dist <= p.neighbor_dist.value)
@@ -156,6 +166,29 @@ class Locomotion:
         if np.max(toward) > p.robot_toward_speed.value:
             return self.robot_base_radius + p.robot_inflation.value
         return self.robot_base_radius
+
+    def _closing(self, people: list[list[float]], vx: float, vy: float) -> bool | None:
+        """`robot_radius_for`'s test in plain floats for a few people: whether the robot closes
+        on anyone within neighbour range faster than the threshold. Its distances and dot
+        products may round otherwise than numpy's hypot and matmul in the last bit, so where
+        any of them lies within a rounding margin of a bound the answer is None (the arrays
+        decide); elsewhere it is theirs."""
+        p = self.params
+        reach, threshold = p.neighbor_dist.value, p.robot_toward_speed.value
+        rx, ry = self.robot_xy.tolist()
+        closing = False
+        for x, y in people:
+            dx, dy = x - rx, y - ry
+            dist = math.hypot(dx, dy)
+            if abs(dist - reach) <= _MARGIN * reach or abs(dist - 1e-6) <= _MARGIN:
+                return None
+            if not 1e-6 < dist <= reach:
+                continue
+            toward = (dx * vx + dy * vy) / dist
+            if abs(toward - threshold) <= _MARGIN * (1.0 + abs(threshold)):
+                return None
+            closing = closing or toward > threshold
+        return closing
 
     def _load(
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray | None
