@@ -1,5 +1,6 @@
 """Why a trial's control steps watch people at every physics step, and which of those run the
-physics in one rollout call (`Stepper._run_scripted`) or one step at a time.
+physics in one rollout call (`Stepper._run_scripted`), all but the last step in one call with
+the hands following the flyer site afterwards (`Stepper._run_reaching`), or one step at a time.
 
     python benchmarks/per_step_path.py [--trials 4] [--seed 0] [--scenario giver_study]
 
@@ -8,12 +9,14 @@ physics step; else MuJoCo runs its 20 steps alone in one call. That test is deci
 step, from bounds: the robot's reach over every joint angle (`robot_reach_bound`), its motion
 under ROBOT_ACCEL_BOUND, each person's travel in any direction. A watched control step runs
 its physics in one rollout call too, the moves between steps given beforehand, unless a hand
-reaches for the flyer in the clip (its path follows the flyer site), someone enters or leaves
-(the model changes after the first step), or a hand came near the flyer site (the step is
-run again one step at a time). A control step nobody is watched in is replayed from the world's
-memo (`World.advance_alone`) when the world ran it from the same state before. This counts,
-over field-experiment trials of both conditions (or, with `--scenario giver_study`, the human
-givers' trials of the four strategies) on one world (as a worker runs them), the watched
+reaches for the flyer in the clip (its path follows the flyer site) or a hand came near the
+flyer site: then all but its last physics step run in one call, and the hands follow the
+sites it recorded, step by step, as the handover rule does; only a control step in which
+someone enters or leaves (the model changes after the first step) runs one step at a time.
+A control step nobody is watched in is replayed from the world's memo (`World.advance_alone`)
+when the world ran it from the same state before. This counts, over field-experiment trials of
+both conditions (or, with `--scenario giver_study`, the human givers' trials of the four
+strategies) on one world (as a worker runs them), the watched
 control steps and why they were watched:
 
 - someone's body or hanging hand within the worst-case bound (what watched_rows tests);
@@ -89,8 +92,8 @@ class _Census:
         return wrapped
 
     def sync(self, fn: Callable[..., None]) -> Callable[..., None]:
-        def wrapped(bodies: PedestrianBodies, t: float, rows: Any = None) -> None:
-            fn(bodies, t, rows)
+        def wrapped(bodies: PedestrianBodies, t: float, rows: Any = None, site: Any = None) -> None:
+            fn(bodies, t, rows, site)
             world = bodies.world
             cur = self.current
             if cur is None:
@@ -111,14 +114,15 @@ class _Census:
 
         return wrapped
 
-    def flag(self, key: str, fn: Callable[..., bool]) -> Callable[..., bool]:
-        """`fn` (a method answering whether its shortcut ran), its answer kept as `key`."""
+    def flag(self, key: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """`fn` (a method answering whether its shortcut ran, alone or first in a tuple), its
+        answer kept as `key`."""
 
-        def wrapped(owner: Any, *args: Any) -> bool:
-            ran = fn(owner, *args)
+        def wrapped(owner: Any, *args: Any) -> Any:
+            out = fn(owner, *args)
             if self.current is not None:
-                self.current[key] = ran
-            return ran
+                self.current[key] = bool(out[0] if isinstance(out, tuple) else out)
+            return out
 
         return wrapped
 
@@ -131,6 +135,7 @@ class _Census:
                 "hand_radius": stepper.monitor.radius_m,
                 "reach": stepper.reach,
                 "scripted": False,
+                "following": False,
                 "reaching": False,
                 "coming_going": False,
                 "replayed": False,
@@ -172,16 +177,19 @@ def main() -> None:
     census = _Census()
     saved = (Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step)
     run_scripted, advance_alone = Stepper._run_scripted, World.advance_alone
+    run_reaching = Stepper._run_reaching
     Stepper.watched_rows = census.rows(saved[0])  # type: ignore[method-assign]
     PedestrianBodies.sync = census.sync(saved[1])  # type: ignore[method-assign]
     Stepper.control_step = census.advance(saved[2])  # type: ignore[method-assign]
     Stepper._run_scripted = census.flag("scripted", run_scripted)  # type: ignore[method-assign]
+    Stepper._run_reaching = census.flag("following", run_reaching)  # type: ignore[method-assign]
     World.advance_alone = census.flag("replayed", advance_alone)  # type: ignore[method-assign]
     try:
         _run(loaded, args.trials, args.seed, conditions)
     finally:
         Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step = saved
         Stepper._run_scripted = run_scripted  # type: ignore[method-assign]
+        Stepper._run_reaching = run_reaching  # type: ignore[method-assign]
         World.advance_alone = advance_alone  # type: ignore[method-assign]
     # The same trials again (the same control steps, in the same order), timed without the
     # census's own work at every sync.
@@ -203,12 +211,17 @@ def main() -> None:
     if len(walls) != len(steps):
         raise RuntimeError("the timed run took other control steps than the census")
     n = len(steps)
-    per_step = [k for k, s in enumerate(steps) if s["syncs"] > 1]
+    following = [k for k, s in enumerate(steps) if s["following"]]
+    per_step = [k for k, s in enumerate(steps) if s["syncs"] > 1 and not s["following"]]
     scripted = [k for k, s in enumerate(steps) if s["scripted"]]
-    alone = [k for k, s in enumerate(steps) if s["syncs"] <= 1 and not s["scripted"]]
+    alone = [
+        k
+        for k, s in enumerate(steps)
+        if s["syncs"] <= 1 and not s["scripted"] and not s["following"]
+    ]
     replayed = [k for k in alone if steps[k]["replayed"]]
     run_alone = [k for k in alone if not steps[k]["replayed"]]
-    watched = per_step + scripted
+    watched = per_step + scripted + following
     bound = sum(steps[k]["bound"] for k in watched)
     hands_only = len(watched) - bound
     near = sum(steps[k]["gap"] <= steps[k]["reach"] for k in watched)
@@ -221,6 +234,8 @@ def main() -> None:
     print(f"    only hands in motion, farther       {hands_only:5d}  {hands_only / n:6.1%}")
     print(f"    someone actually within reach       {near:5d}  {near / n:6.1%}")
     print(f"  of those, in one rollout call         {len(scripted):5d}  {len(scripted) / n:6.1%}")
+    print(f"  all but the last in one call, hands   {len(following):5d}  {len(following) / n:6.1%}")
+    print("    following the flyer site afterwards")
     print(f"  and on the per-step path              {len(per_step):5d}  {len(per_step) / n:6.1%}")
     print(f"    a hand reaching for the flyer       {reaching:5d}  {reaching / n:6.1%}")
     print(f"    someone entering or leaving         {coming:5d}  {coming / n:6.1%}")
@@ -234,7 +249,8 @@ def main() -> None:
     print(
         f"physics steps of a control step (wall, mean, timed in a second run): "
         f"{mean_ms(per_step):.2f} ms on the per-step path, {mean_ms(scripted):.2f} ms in one "
-        f"rollout call with the watched people moved between steps, {mean_ms(run_alone):.2f} ms "
+        f"rollout call with the watched people moved between steps, {mean_ms(following):.2f} ms "
+        f"with the hands following the flyer site after it, {mean_ms(run_alone):.2f} ms "
         f"for MuJoCo alone, {mean_ms(replayed):.2f} ms replayed; the trials' wall {wall:.2f} s"
     )
 

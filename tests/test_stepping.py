@@ -190,8 +190,17 @@ def test_a_trial_with_every_shortcut_is_the_trial_with_none(
     moved and watched at every physics step, one mj_step call per step and the handover rule
     over every hand. Trial 0 of the proposed condition (master seed 11) has robot contacts,
     trial 0 of the frontal one a handover (measured with the drawn warm-up): both happen during
-    the steps that the shortcuts run person by person."""
+    the steps that the shortcuts run person by person, the handover in a control step whose
+    physics ran in one call while the hands followed the flyer site step by step."""
     loaded = scenario.load()
+    reaching: list[tuple[bool, object]] = []
+    run_reaching = Stepper._run_reaching
+
+    def spy(self: Stepper, *args: object) -> tuple[bool, object]:
+        reaching.append(run_reaching(self, *args))  # type: ignore[arg-type]
+        return reaching[-1]
+
+    monkeypatch.setattr(Stepper, "_run_reaching", spy)
     fast, fast_arrays = run_trial(loaded.scenario, condition, trial, 11)
     monkeypatch.setattr(Stepper, "shortcuts", False)
     slow, slow_arrays = run_trial(loaded.scenario, condition, trial, 11)
@@ -201,10 +210,14 @@ def test_a_trial_with_every_shortcut_is_the_trial_with_none(
     assert sorted(fast_arrays) == sorted(slow_arrays)
     for name in fast_arrays:
         np.testing.assert_array_equal(fast_arrays[name], slow_arrays[name], err_msg=name)
+    # Hands reached for the flyer in control steps whose physics ran in one call
+    # (Stepper._run_reaching); in the frontal trial the flyer changed hands in one of them.
+    assert any(ran for ran, _ in reaching)
     if condition == "proposed":
         assert fast["robot_contacts"] >= 1
     else:
         assert fast["received"]
+        assert any(ran and handover is not None for ran, handover in reaching)
 
 
 def test_most_control_steps_of_a_trial_run_physics_alone(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -499,6 +499,17 @@ class PedestrianBodies:
         sub.placed = True  # the scripted steps write the orientations
         return _Script(sub.ids, points, sub.quats, mark)
 
+    def walking(self, times: tuple[float, ...], rows: np.ndarray) -> _Script | None:
+        """The rows' bodies at each of `times` (walking straight), with their hands hanging at
+        rest, for steps in which nobody enters or leaves: (mocap ids, positions (T, 2m, 3),
+        orientations); None otherwise. The hands are not those the syncs at `times` would write
+        where a hand moves: for physics steps that hands cannot change (Stepper._run_reaching)."""
+        pk = self._pack
+        if self._leaving or self._entering or pk is None or not len(rows):
+            return None
+        sub = self._subset(pk, rows)
+        return _Script(sub.ids, sub.positions_over(times), sub.quats, None)
+
     def rewind(self, script: _Script) -> None:
         """Undo what `scripted` changed (its steps were not run after all)."""
         pk, sub = self._pack, self._subset_cache
@@ -509,9 +520,12 @@ class PedestrianBodies:
         pk.at_rest[:] = at_rest
         sub.active, sub.placed, sub.next = None, False, 0
 
-    def sync(self, t: float, rows: np.ndarray | None = None) -> None:
+    def sync(
+        self, t: float, rows: np.ndarray | None = None, site: np.ndarray | None = None
+    ) -> None:
         """Move the bodies to time `t`: everyone, or only `rows` of the state (the others stay
-        where they were last written)."""
+        where they were last written); `site`: the clip's flyer site as the hands see it (by
+        default the world's now, `World.hand_position`)."""
         world = self.world
         if self._leaving:
             for slot in self._leaving:
@@ -521,7 +535,7 @@ class PedestrianBodies:
             for slot, height in self._entering:
                 world.activate_pedestrian(slot, height)
             self._entering = []
-        moved = self._move(t, rows)
+        moved = self._move(t, rows, site)
         if moved is None:
             return
         sub, points = moved
@@ -529,7 +543,9 @@ class PedestrianBodies:
         world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
         sub.placed = True
 
-    def _move(self, t: float, rows: np.ndarray | None) -> tuple[_Subset, np.ndarray] | None:
+    def _move(
+        self, t: float, rows: np.ndarray | None, site: np.ndarray | None = None
+    ) -> tuple[_Subset, np.ndarray] | None:
         """`sync`'s work but the writes into the world: the subset of `rows` and its positions
         (2m, 3) at `t`, with the hands in motion moved on (and kept) to `t`."""
         world = self.world
@@ -558,7 +574,7 @@ class PedestrianBodies:
             if reaching:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
                 if flyer is None:
-                    flyer = world.hand_position()
+                    flyer = world.hand_position() if site is None else site
                 shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], xy, flyer)
                 # The hand sets off one movement time before the flyer is within arm's length
                 # (at the current walking speed) and heads for it; step_hand keeps it on the
@@ -769,9 +785,57 @@ class Stepper:
         bodies.rewind(script)
         return False
 
-    def _handover_near(self, t: float, slots: list[int] | None) -> int | None:
+    def _run_reaching(
+        self,
+        plan: np.ndarray,
+        starts: list[int],
+        times: tuple[float, ...],
+        rows: np.ndarray,
+        slots: list[int],
+    ) -> tuple[bool, tuple[float, int] | None]:
+        """The per-step path's physics steps, syncs of the rows and handover rule, with all
+        but the last physics step in one call into MuJoCo: (whether it ran, the handover).
+
+        The hands and the flyer are mocap bodies that collide with nothing (the world's
+        `_memo_sound`): where they are changes nothing MuJoCo computes of the robot, and the
+        rows' bodies walk straight whatever the hands do. So MuJoCo's rollout runs the first
+        n - 1 steps with the bodies where the syncs would put them (the hands anywhere),
+        recording the flyer site after each; then the syncs and the handover rule run step
+        by step against those sites, as they would have between the steps, writing the same
+        hands, taking the same flyer; and the last step runs here, from the same state with
+        the same poses, so every derived quantity is the per-step path's. Not for a control
+        step in which someone enters or leaves (bodies change shape between its steps)."""
+        world, bodies, n = self.world, self.bodies, len(times)
+        if n < 3 or not world.memo_sound:
+            return False, None
+        script = bodies.walking(times[:-2], rows)
+        if script is None:
+            return False, None
+        ids = self.actuators.plan_ids
+        sites = world.advance_scripted(
+            ids, plan[:-1], script.ids, script.points, script.quats, True
+        )
+        assert sites is not None
+        world.check_warnings()  # where the per-step path would have stopped, it stops
+        bodies.prepare(times[:-1], rows)
+        handover: tuple[float, int] | None = None
+        for ts, site in zip(times[:-1], sites, strict=True):
+            bodies.sync(ts, rows, site)
+            slot = self._handover_near(ts, slots, site)
+            if slot is not None and handover is None:
+                handover = (ts, slot)
+        if starts[-1] == n - 1:  # else the rollout left the last run's row in place
+            world.write_ctrl(ids, plan[-1])
+        world.advance(1)
+        world.check_warnings()
+        return True, handover
+
+    def _handover_near(
+        self, t: float, slots: list[int] | None, site: np.ndarray | None = None
+    ) -> int | None:
         """The handover rule at `t`, measuring only the hands of `slots` (None: every hand, the
-        plain `HandoverMonitor.update`)."""
+        plain `HandoverMonitor.update`) against the flyer site `site` (by default the world's
+        now)."""
         world, monitor = self.world, self.monitor
         if slots is None or not self.shortcuts:
             return monitor.update(world, t)
@@ -780,7 +844,7 @@ class Stepper:
             return monitor.decide(t, n, None)
         # A few hands at every physics step: plain floats, in the same operations (and order
         # of the sum) as the monitor's array version, so both give the same answer.
-        fx, fy, fz = world.hand_position().tolist()
+        fx, fy, fz = (world.hand_position() if site is None else site).tolist()
         radius = monitor.radius_m
         near = [
             k
@@ -819,12 +883,18 @@ class Stepper:
             # Only the rows' hands can come within the handover radius (watched_rows).
             slots = None if rows is None else bodies.slots_of(rows)
             last = times[-1]
+            ran = False
             if rows is not None and self._run_scripted(plan, times, rows):
                 # The rows' bodies walked straight and their hands hung at rest or went back
                 # to it, none at the flyer: MuJoCo ran the physics steps in one call.
                 world.check_warnings()
                 self.monitor.reset()
-            else:
+                ran = True
+            elif rows is not None:
+                # A hand reaches for the flyer or comes near it: the hands follow the flyer
+                # site step by step, after MuJoCo ran all but the last step in one call.
+                ran, handover = self._run_reaching(plan, starts, times, rows, slots)  # type: ignore[arg-type]
+            if not ran:
                 # Their positions at every step but the last (which moves everyone), in one go.
                 bodies.prepare(times[:-1], rows)
                 ids = self.actuators.plan_ids

@@ -186,6 +186,12 @@ class World:
         self._built_as = model_fingerprint(m, self._ped_geoms)
 
     @property
+    def memo_sound(self) -> bool:
+        """Whether no mocap geom but a pedestrian's torso or head collides with anything (the
+        hands and the flyer change nothing MuJoCo computes)."""
+        return self._memo_sound
+
+    @property
     def robot_body(self) -> int:
         """Body index of the robot's root (its free joint's body)."""
         return self._root_body
