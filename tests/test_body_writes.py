@@ -1,8 +1,9 @@
 """The pedestrian bodies' writes at every physics step give the same floats however they are
 computed: positions announced for a control step's physics steps (`PedestrianBodies.prepare`)
-against the same steps computed one at a time, and the shoulder and resting-hand points in plain
-floats against the numpy expressions they replace. Bit for bit, since a trial is reproducible to
-the last bit and the regression baseline was recorded with the step-by-step version."""
+against the same steps computed one at a time, and the shoulder, resting-hand points and the
+hand model in plain floats against the numpy expressions they replace. Bit for bit, since a
+trial is reproducible to the last bit and the regression baseline was recorded with the
+step-by-step version."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from _crowd_states import people_around_robot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from handing_sim.pedestrians.behaviour import step_hand, step_hand_floats
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.sim.stepper import PedestrianBodies
 from handing_sim.sim.world import World
@@ -101,3 +103,35 @@ def test_shoulder_and_rest_hand_in_plain_floats_are_the_numpy_ones(
     assert np.array_equal(got_shoulder, shoulder)
     assert np.array_equal(PedestrianBodies._rest_hand(yaw, half, 0.8, [x, y]), rest)
     assert np.array_equal(PedestrianBodies._rest_hand(yaw, half, 0.8, xy), rest)
+
+
+coordinate = st.floats(-3.0, 3.0, allow_nan=False)
+point = st.tuples(coordinate, coordinate, coordinate)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    hand=point,
+    shoulder=point,
+    target=point,
+    speed=st.floats(0.0, 5.0),
+    arm_length=st.floats(0.3, 0.9),
+    dt=st.sampled_from([0.005, 0.01, 0.1]),
+)
+def test_the_hand_model_in_plain_floats_is_the_numpy_one(
+    hand: tuple[float, float, float],
+    shoulder: tuple[float, float, float],
+    target: tuple[float, float, float],
+    speed: float,
+    arm_length: float,
+    dt: float,
+) -> None:
+    """`step_hand_floats`, which the stepper moves hands with at every physics step, is
+    `step_hand` bit for bit: the hand's path, wherever it starts and whatever it heads for."""
+    for _ in range(3):  # and on from where it got to
+        expected = step_hand(
+            np.array(hand), np.array(shoulder), np.array(target), speed, arm_length, dt
+        )
+        got = step_hand_floats(hand, shoulder, target, speed, arm_length, dt)
+        assert np.array(got).tobytes() == expected.tobytes()
+        hand = got

@@ -20,6 +20,7 @@ input about the giver is the Percept."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -431,3 +432,39 @@ def step_hand(
     if r > arm_length:
         rel = rel * (arm_length / r)
     return shoulder + rel
+
+
+def step_hand_floats(
+    hand: Sequence[float],
+    shoulder: Sequence[float],
+    target: Sequence[float],
+    speed: float,
+    arm_length: float,
+    dt: float,
+) -> tuple[float, float, float]:
+    """`step_hand` in plain floats, for the hands the stepper moves at every physics step: the
+    same operations in the same order, coordinate by coordinate, each length the square root of
+    the left-to-right sum of squares that numpy's dot of a 3-vector is (the same floats,
+    tests/test_body_writes.py), at a fraction of the cost of a dozen numpy calls on 3-vectors."""
+    hx, hy, hz = hand
+    sx, sy, sz = shoulder
+    tx, ty, tz = target
+    rx, ry, rz = hx - sx, hy - sy, hz - sz
+    gx, gy, gz = tx - sx, ty - sy, tz - sz
+    g = math.sqrt((gx * gx + gy * gy) + gz * gz)
+    if g > arm_length:
+        f = arm_length / g
+        gx, gy, gz = gx * f, gy * f, gz * f
+    dx, dy, dz = gx - rx, gy - ry, gz - rz
+    dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
+    step = speed * dt
+    if dist <= step:
+        rx, ry, rz = gx, gy, gz
+    else:
+        f = step / dist
+        rx, ry, rz = rx + dx * f, ry + dy * f, rz + dz * f
+    r = math.sqrt((rx * rx + ry * ry) + rz * rz)
+    if r > arm_length:
+        f = arm_length / r
+        rx, ry, rz = rx * f, ry * f, rz * f
+    return sx + rx, sy + ry, sz + rz

@@ -41,8 +41,7 @@ import mujoco
 import numpy as np
 
 from handing_sim.core.errors import AssetError
-from handing_sim.core.vecmath import norm
-from handing_sim.pedestrians.behaviour import step_hand
+from handing_sim.pedestrians.behaviour import step_hand_floats
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.robot.actuators import Actuators
 from handing_sim.sim.handover import HandoverMonitor
@@ -438,17 +437,33 @@ class PedestrianBodies:
         flyer_xy: Sequence[float] | None,
     ) -> np.ndarray:
         """The shoulder (3,) of a body at `xy` facing `yaw`: the left one, or the one on the side
-        of the floor point `flyer_xy` (its first two entries). Plain floats in numpy's
-        elementwise order (xy + side * n * half); the side test keeps numpy's dot (a BLAS sum
-        may round otherwise than a + b)."""
+        of the floor point `flyer_xy` (its first two entries)."""
         x, y = xy
         c, s = math.cos(yaw), math.sin(yaw)
+        return np.array(PedestrianBodies._shoulder_floats(c, s, half, height, x, y, flyer_xy))
+
+    @staticmethod
+    def _shoulder_floats(
+        c: float,
+        s: float,
+        half: float,
+        height: float,
+        x: float,
+        y: float,
+        flyer_xy: Sequence[float] | None,
+    ) -> tuple[float, float, float]:
+        """`_shoulder` of a body facing (c, s) = (cos, sin) of its yaw, in plain floats in
+        numpy's elementwise order (xy + side * n * half). The side test is numpy's dot of two
+        2-vectors, a + b, except within 1e-12 of zero, where numpy's dot itself decides."""
         side = 1.0
         if flyer_xy is not None:
-            away = np.array((flyer_xy[0] - x, flyer_xy[1] - y))
-            if float(np.dot(away, np.array((-s, c)))) < 0:
+            ax, ay = flyer_xy[0] - x, flyer_xy[1] - y
+            d = ax * -s + ay * c
+            if abs(d) < 1e-12:
+                d = float(np.dot(np.array((ax, ay)), np.array((-s, c))))
+            if d < 0:
                 side = -1.0
-        return np.array((x + side * -s * half, y + side * c * half, height))
+        return (x + side * -s * half, y + side * c * half, height)
 
     @staticmethod
     def _rest_hand(yaw: float, half: float, wrist: float, xy: Sequence[float]) -> np.ndarray:
@@ -565,17 +580,23 @@ class PedestrianBodies:
             index = sub.index
             moving = [j for j, k in enumerate(index) if (in_clip and reach[k]) or not at_rest[k]]
             sub.active = (in_clip, moving)
-        flyer = None
+        flyer: list[float] | None = None
+        speed, hands = pk.state.hand_speed, pk.hands
+        # Plain floats: _shoulder's and _rest_hand's arithmetic, step_hand's as
+        # step_hand_floats does it, and each length as norm's (the same floats).
         for j in sub.active[1]:
             k = sub.index[j]
-            xy = points[j, :2].tolist()
+            x, y = points[j, :2].tolist()
             yaw, half, wrist = pk.yaw[k], pk.shoulder_half[k], pk.wrist[k]
+            c, s = math.cos(yaw), math.sin(yaw)
+            rest = (x + -s * half, y + c * half, wrist)
             reaching = in_clip and pk.reaching[k]
             if reaching:
                 # The grasp point is the clip's flyer site, where the handover rule measures.
                 if flyer is None:
-                    flyer = world.hand_position() if site is None else site
-                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], xy, flyer)
+                    flyer = (world.hand_position() if site is None else site).tolist()
+                fx, fy, fz = flyer
+                shoulder = self._shoulder_floats(c, s, half, pk.shoulder_height[k], x, y, flyer)
                 # The hand sets off one movement time before the flyer is within arm's length
                 # (at the current walking speed) and heads for it; step_hand keeps it on the
                 # arm's sphere until the flyer is within reach.
@@ -584,15 +605,17 @@ class PedestrianBodies:
                     st = pk.state
                     onset = pk.arm_length[k] + float(np.hypot(*st.vel[k])) * st.reach_onset_s
                     pk.onset[k] = onset
-                within = norm(flyer - shoulder) <= onset
-                target = flyer if within else self._rest_hand(yaw, half, wrist, xy)
+                ax, ay, az = fx - shoulder[0], fy - shoulder[1], fz - shoulder[2]
+                within = math.sqrt((ax * ax + ay * ay) + az * az) <= onset
+                target = (fx, fy, fz) if within else rest
             else:
-                shoulder = self._shoulder(yaw, half, pk.shoulder_height[k], xy, None)
-                target = self._rest_hand(yaw, half, wrist, xy)
-            hand = step_hand(
-                pk.hands[k], shoulder, target, pk.state.hand_speed, pk.arm_length[k], dt
+                shoulder = self._shoulder_floats(c, s, half, pk.shoulder_height[k], x, y, None)
+                target = rest
+            hand = step_hand_floats(
+                hands[k].tolist(), shoulder, target, speed, pk.arm_length[k], dt
             )
-            rest_now = not reaching and norm(hand - target) < 0.01
+            ex, ey, ez = hand[0] - target[0], hand[1] - target[1], hand[2] - target[2]
+            rest_now = not reaching and math.sqrt((ex * ex + ey * ey) + ez * ez) < 0.01
             if pk.at_rest[k] != rest_now:
                 pk.at_rest[k] = rest_now
                 sub.active = None  # this loop's list stays as it was
@@ -797,7 +820,7 @@ class Stepper:
         but the last physics step in one call into MuJoCo: (whether it ran, the handover).
 
         The hands and the flyer are mocap bodies that collide with nothing (the world's
-        `_memo_sound`): where they are changes nothing MuJoCo computes of the robot, and the
+        `memo_sound`): where they are changes nothing MuJoCo computes of the robot, and the
         rows' bodies walk straight whatever the hands do. So MuJoCo's rollout runs the first
         n - 1 steps with the bodies where the syncs would put them (the hands anywhere),
         recording the flyer site after each; then the syncs and the handover rule run step
