@@ -13,10 +13,12 @@ reaches for the flyer in the clip (its path follows the flyer site) or a hand ca
 flyer site: then all but its last physics step run in one call, and the hands follow the
 sites it recorded, step by step, as the handover rule does; only a control step in which
 someone enters or leaves (the model changes after the first step) runs one step at a time.
-A control step nobody is watched in is replayed from the world's memo (`World.advance_alone`)
-when the world ran it from the same state before. This counts, over field-experiment trials of
-both conditions (or, with `--scenario giver_study`, the human givers' trials of the four
-strategies) on one world (as a worker runs them), the watched
+A control step in which only hands in motion are watched, too far for them to reach anything
+the robot can reach (`Stepper._hands_far`), runs MuJoCo alone as well, the hands moved on step
+by step outside it. A control step nobody is watched in is replayed from the world's memo
+(`World.advance_alone`) when the world ran it from the same state before. This counts, over
+field-experiment trials of both conditions (or, with `--scenario giver_study`, the human
+givers' trials of the four strategies) on one world (as a worker runs them), the watched
 control steps and why they were watched:
 
 - someone's body or hanging hand within the worst-case bound (what watched_rows tests);
@@ -136,6 +138,7 @@ class _Census:
                 "reach": stepper.reach,
                 "scripted": False,
                 "following": False,
+                "far_hands": False,
                 "reaching": False,
                 "coming_going": False,
                 "replayed": False,
@@ -177,12 +180,13 @@ def main() -> None:
     census = _Census()
     saved = (Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step)
     run_scripted, advance_alone = Stepper._run_scripted, World.advance_alone
-    run_reaching = Stepper._run_reaching
+    run_reaching, hands_far = Stepper._run_reaching, Stepper._hands_far
     Stepper.watched_rows = census.rows(saved[0])  # type: ignore[method-assign]
     PedestrianBodies.sync = census.sync(saved[1])  # type: ignore[method-assign]
     Stepper.control_step = census.advance(saved[2])  # type: ignore[method-assign]
     Stepper._run_scripted = census.flag("scripted", run_scripted)  # type: ignore[method-assign]
     Stepper._run_reaching = census.flag("following", run_reaching)  # type: ignore[method-assign]
+    Stepper._hands_far = census.flag("far_hands", hands_far)  # type: ignore[method-assign]
     World.advance_alone = census.flag("replayed", advance_alone)  # type: ignore[method-assign]
     try:
         _run(loaded, args.trials, args.seed, conditions)
@@ -190,6 +194,7 @@ def main() -> None:
         Stepper.watched_rows, PedestrianBodies.sync, Stepper.control_step = saved
         Stepper._run_scripted = run_scripted  # type: ignore[method-assign]
         Stepper._run_reaching = run_reaching  # type: ignore[method-assign]
+        Stepper._hands_far = hands_far  # type: ignore[method-assign]
         World.advance_alone = advance_alone  # type: ignore[method-assign]
     # The same trials again (the same control steps, in the same order), timed without the
     # census's own work at every sync.
@@ -220,6 +225,7 @@ def main() -> None:
         if s["syncs"] <= 1 and not s["scripted"] and not s["following"]
     ]
     replayed = [k for k in alone if steps[k]["replayed"]]
+    far_hands = [k for k in alone if steps[k]["far_hands"]]
     run_alone = [k for k in alone if not steps[k]["replayed"]]
     watched = per_step + scripted + following
     bound = sum(steps[k]["bound"] for k in watched)
@@ -241,6 +247,7 @@ def main() -> None:
     print(f"    someone entering or leaving         {coming:5d}  {coming / n:6.1%}")
     print(f"    other (a hand near the flyer site)  {fallback:5d}  {fallback / n:6.1%}")
     print(f"  nobody watched, MuJoCo alone          {len(alone):5d}  {len(alone) / n:6.1%}")
+    print(f"    hands in motion far from the robot  {len(far_hands):5d}  {len(far_hands) / n:6.1%}")
     print(f"    replayed from the world's memo      {len(replayed):5d}  {len(replayed) / n:6.1%}")
 
     def mean_ms(ks: list[int]) -> float:

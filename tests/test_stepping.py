@@ -220,6 +220,33 @@ def test_a_trial_with_every_shortcut_is_the_trial_with_none(
         assert any(ran and handover is not None for ran, handover in reaching)
 
 
+def test_a_giver_trial_with_far_hands_run_alone_is_the_trial_with_no_shortcut(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """After a handover the taker walks on, its hand on the way back to rest: control steps
+    in which only such hands are watched, too far to reach anything the robot can, run MuJoCo
+    alone while the hands move on step by step (Stepper._hands_far). The human giver's trial
+    is, bit for bit, the one with everyone moved and watched at every physics step."""
+    loaded = scenario.load("giver_study")
+    far: list[bool] = []
+    hands_far = Stepper._hands_far
+
+    def spy(self: Stepper, *args: object) -> bool:
+        far.append(hands_far(self, *args))  # type: ignore[arg-type]
+        return far[-1]
+
+    monkeypatch.setattr(Stepper, "_hands_far", spy)
+    fast, fast_arrays = run_trial(loaded.scenario, "extend_arm_first_and_wait", 0, 3)
+    assert fast["received"] and sum(far) > 0
+    monkeypatch.setattr(Stepper, "shortcuts", False)
+    slow, slow_arrays = run_trial(loaded.scenario, "extend_arm_first_and_wait", 0, 3)
+    fast.pop("timing")
+    slow.pop("timing")
+    assert fast == slow
+    for name in fast_arrays:
+        np.testing.assert_array_equal(fast_arrays[name], slow_arrays[name], err_msg=name)
+
+
 def test_most_control_steps_of_a_trial_run_physics_alone(monkeypatch: pytest.MonkeyPatch) -> None:
     """The shortcut is taken: in a field-experiment trial, most control steps have nobody who
     could touch the robot or reach the flyer (the people near it are the exception)."""

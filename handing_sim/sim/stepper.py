@@ -418,6 +418,28 @@ class PedestrianBodies:
         reach = np.maximum(body_radius, st.shoulder_half + hand_slack)
         return gap <= radius + reach
 
+    def beyond(
+        self,
+        rows: np.ndarray,
+        centre: np.ndarray,
+        radius: float,
+        body_radius: float,
+        hand_slack: float,
+        horizon: float,
+    ) -> bool:
+        """Whether none of the state's `rows` could, walking in any direction for `horizon` s,
+        come within `radius` of the floor point `centre` with its body (`body_radius` around
+        its centre line) or with a hand anywhere within its arm's length of a shoulder
+        (`hand_slack` around it)."""
+        pk = self._pack
+        assert pk is not None
+        st = pk.state
+        vel, xy = st.vel[rows], st.xy[rows]
+        travel = np.hypot(vel[:, 0], vel[:, 1]) * horizon
+        gap = np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1]) - travel
+        reach = np.maximum(body_radius, st.shoulder_half[rows] + st.arm_length[rows] + hand_slack)
+        return bool((gap > radius + reach).all())
+
     def hands_in_motion(self) -> list[int]:
         """The state's rows whose hands reach (flyer in the clip) or are on their way back to
         rest, in row order."""
@@ -779,6 +801,25 @@ class Stepper:
             near[moving] = True
         return np.flatnonzero(near)
 
+    def _hands_far(self, times: tuple[float, ...], rows: np.ndarray) -> bool:
+        """Whether the watched `rows` are watched only for hands in motion that cannot come
+        within the handover radius of anything the robot can reach in this control step (a hand
+        stays within its arm's length of its shoulder), their bodies beyond the robot's reach
+        too; and if so, those hands moved on through the syncs at every time but the last,
+        as the steps between the physics steps would have moved them (`scripted`: hands that
+        hang at rest or go back to it along paths that depend on time alone). They collide
+        with nothing, so MuJoCo can run the physics steps alone."""
+        world, bodies = self.world, self.bodies
+        speed = float(np.hypot(*world.robot_velocity()))
+        horizon = self.n_sub * world.dt
+        radius = self.reach + speed * horizon + 0.5 * ROBOT_ACCEL_BOUND * horizon**2 + CONTACT_SLACK
+        centre = np.asarray(world.robot_pose(), dtype=float)[:2]
+        if not bodies.beyond(
+            rows, centre, radius, world.pedestrian_radius, self.monitor.radius_m, horizon
+        ):
+            return False
+        return bodies.scripted(times[:-1], rows) is not None
+
     def _run_scripted(self, plan: np.ndarray, times: tuple[float, ...], rows: np.ndarray) -> bool:
         """The control step's physics steps in one call into MuJoCo, the rows moved between
         them as the per-step path's syncs of the rows at all times but the last move them, if
@@ -893,11 +934,11 @@ class Stepper:
         times = tuple(t + (k + 1) * world.dt for k in range(n))
         rows = self.watched_rows()
         handover: tuple[float, int] | None = None
-        if rows is not None and len(rows) == 0:
+        if rows is not None and (len(rows) == 0 or self._hands_far(times, rows)):
             # Nobody could touch the robot or reach the flyer: MuJoCo runs alone (a step the
             # world ran before from the same state is replayed, World.advance_alone), everyone
-            # is placed once at the end (a straight walk nothing touched), no hand meets the
-            # flyer.
+            # is placed once at the end (a straight walk nothing touched; hands in motion far
+            # from the robot moved on step by step), no hand meets the flyer.
             world.advance_alone(self.actuators.plan_ids, plan, starts)
             world.check()
             bodies.sync(times[-1])
