@@ -145,7 +145,8 @@ def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:
     loco = params.locomotion
     world = sim.World()
     for a, b in geometry.wall_segments():
-        world.add_wall(sim.Wall(core.Vector2(*a), core.Vector2(*b)))  # type: ignore[attr-defined]
+        # navground 0.7 takes numpy 2-vectors (core.Vector2 is only their type).
+        world.add_wall(sim.Wall(tuple(map(float, a)), tuple(map(float, b))))
     rng = np.random.default_rng(seed)
     xy = _start_points(geometry, n, rng)
     height = (flow.male_height_mean + flow.female_height_mean) / 2
@@ -155,9 +156,7 @@ def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:
         behavior = core.behaviors.ORCABehavior()
         behavior.time_horizon = loco.time_horizon.value
         behavior.optimal_speed = flow.speed_mean
-        task = sim.tasks.WaypointsTask(
-            waypoints=[core.Vector2(goal, y), core.Vector2(-goal, y)], loop=True, tolerance=0.5
-        )
+        task = sim.tasks.WaypointsTask(waypoints=[(goal, y), (-goal, y)], loop=True, tolerance=0.5)
         agent = sim.Agent(
             radius=params.body.body_radius.value * height,
             behavior=behavior,
@@ -165,11 +164,11 @@ def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:
                 flow.speed_mean * loco.max_speed_factor.value
             ),
             task=task,
-            state_estimation=sim.state_estimations.BoundedStateEstimation(
-                range=loco.neighbor_dist.value
-            ),
+            state_estimations=[
+                sim.state_estimations.BoundedStateEstimation(range=loco.neighbor_dist.value)
+            ],
         )
-        agent.pose = core.Pose2(core.Vector2(x, y), 0.0)
+        agent.pose = core.Pose2((x, y), 0.0)
         world.add_agent(agent)
     dt = loco.time_step.value
     world.run(10, dt)
