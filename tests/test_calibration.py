@@ -146,7 +146,7 @@ def test_refinement_evaluates_where_the_fit_lands(tmp_path, monkeypatch):
 
     offsets = dict(zip(STRATEGIES, (1.2, 0.7, 1.1, -1.0), strict=True))
 
-    def fake(loaded, n, flows, params, workers, backend):
+    def fake(loaded, n, flows, params, workers, backend, pool=None):
         rng = np.random.default_rng(flows)
         p = {s: 1 / (1 + np.exp(-(params.value("decision.beta0") - o))) for s, o in offsets.items()}
         return {

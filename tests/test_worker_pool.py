@@ -56,3 +56,44 @@ def test_a_worker_grows_its_world_and_gives_the_same_records(
         record, _ = run_trial(sc, task.condition, task.trial, 21, world=full, prefixes=cache)
         assert got[(task.condition, task.trial)]["status"] == "ok"
         assert _strip(got[(task.condition, task.trial)]) == _strip(record)
+
+
+def _by_key(results) -> dict:
+    return {(t.condition, t.trial): r for t, r, _ in results}
+
+
+def test_a_kept_pool_gives_the_records_of_fresh_workers() -> None:
+    # A calibration's evaluations run one batch after another on the same two workers, each
+    # batch with its own seed and parameters: the records are those of workers started for it.
+    from handing_sim.pedestrians.calibrated import PRIORS
+    from handing_sim.pedestrians.params import PedestrianParams
+
+    sc = scenario.load().scenario
+    name = PedestrianParams().calibrated_names()[0]
+    low, high = PRIORS[name]
+    batches = [(21, None), (22, PedestrianParams().with_values({name: (low + high) / 2}))]
+    tasks = [Task(c, k) for k in (0, 1) for c in ("proposed", "frontal")]
+    pids = []
+    with workers.WorkerPool(2) as pool:
+        for seed, params in batches:
+            got = _by_key(pool.batch(tasks, (sc, seed, params), 1))
+            want = _by_key(workers.serial_batch(tasks, (sc, seed, params), 1))
+            assert got.keys() == want.keys()
+            for key, record in got.items():
+                assert record["status"] == "ok"
+                assert _strip(record) == _strip(want[key]), key
+            pids.append({r["timing"]["worker"] for r in got.values()})
+    assert pids[0] == pids[1] and len(pids[0]) == 2  # the same two processes, kept
+
+
+def test_a_kept_pool_starts_new_workers_after_an_abandoned_batch() -> None:
+    sc = scenario.load().scenario
+    tasks = [Task(c, k) for k in (0, 1, 2) for c in ("proposed", "frontal")]
+    with workers.WorkerPool(2) as pool:
+        first = pool.batch(tasks, (sc, 21, None), 1)
+        task, record, _ = next(first)
+        first.close()  # as Ctrl-C or an error in the caller would leave it
+        again = _by_key(pool.batch([task], (sc, 21, None), 1))
+    assert all(r["status"] == "ok" for r in again.values())
+    assert _strip(again[(task.condition, task.trial)]) == _strip(record)
+    assert record["timing"]["worker"] not in {r["timing"]["worker"] for r in again.values()}

@@ -23,9 +23,9 @@ from handing_sim.core.errors import UserError
 from handing_sim.core.records import Status, TrialRecord
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import Scenario
-from handing_sim.studies.workers import Task, process_batch, serial_batch
+from handing_sim.studies.workers import Task, WorkerPool, process_batch, serial_batch
 
-__all__ = ["BACKENDS", "ResultsFile", "Task", "run_tasks", "save_recording"]
+__all__ = ["BACKENDS", "ResultsFile", "Task", "WorkerPool", "run_tasks", "save_recording"]
 
 BACKENDS = ("serial", "process", "ray")
 
@@ -38,8 +38,11 @@ def run_tasks(
     backend: str = "process",
     workers: int = 2,
     address: str | None = None,
+    pool: WorkerPool | None = None,
 ) -> Iterator[tuple[Task, dict[str, Any], dict[str, np.ndarray] | None]]:
-    """Yield (task, record, recording arrays) as trials finish; failed ones retried once."""
+    """Yield (task, record, recording arrays) as trials finish; failed ones retried once.
+    `pool`: worker processes kept across batches (the process backend; its size replaces
+    `workers`)."""
     # Tasks are taken as they are needed: memory grows with trials run, not requested.
     tasks = iter(tasks)
     head = list(itertools.islice(tasks, 2))
@@ -52,6 +55,10 @@ def run_tasks(
 
         def runner(ts: Iterable[Task], attempt: int) -> Iterator:
             return serial_batch(ts, init, attempt)
+    elif backend == "process" and pool is not None:
+
+        def runner(ts: Iterable[Task], attempt: int) -> Iterator:
+            return pool.batch(ts, init, attempt)
     elif backend == "process":
 
         def runner(ts: Iterable[Task], attempt: int) -> Iterator:

@@ -33,6 +33,7 @@ from handing_sim.pedestrians.calibrated import PRIORS
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import LoadedScenario
 from handing_sim.studies import emulator
+from handing_sim.studies.batch import WorkerPool
 from handing_sim.studies.giver_study import STRATEGIES, observed_table, simulate
 
 # Bootstrap refits behind each parameter's spread: 200 put the 2.5 and 97.5 percentiles
@@ -131,12 +132,15 @@ def calibrate(
     study.set_user_attr("sampler", sampler)
     study.set_user_attr("design", design)
 
+    # One set of worker processes for every evaluation: each evaluation's batch would
+    # otherwise fork its workers and build their worlds anew (WorkerPool).
+    pool = WorkerPool(workers) if backend == "process" else None
+
     def objective(trial: optuna.Trial) -> float:
         values = {name: trial.suggest_float(name, *PRIORS[name]) for name in names}
         flows = evaluation_seed(seed, trial.number)
-        rows = simulate(
-            loaded, trials_per_strategy, flows, base.with_values(values), workers, backend
-        )
+        params = base.with_values(values)
+        rows = simulate(loaded, trials_per_strategy, flows, params, workers, backend, pool=pool)
         counts = received_counts(rows)
         trial.set_user_attr("counts", {s: list(c) for s, c in counts.items()})
         trial.set_user_attr("seed", flows)
@@ -149,20 +153,25 @@ def calibrate(
     def stage(name: str) -> list[Any]:
         return [t for t in _completed(study) if t.user_attrs.get("stage", "design") == name]
 
-    done = len(stage("design"))
-    if done < evaluations:
-        study.optimize(objective, n_trials=evaluations - done)
-    todo = refine - len(stage("refine"))
-    if todo > 0:
-        table = observed_table()
-        observed = {s: (table[s].received, table[s].trials) for s in STRATEGIES}
-        # Its own stream: the points do not depend on how many refinements came before.
-        rng = np.random.default_rng([seed, REFINE_STREAM, len(stage("refine"))])
-        points = emulator.bootstrap(evaluations_of(study), list(names), PRIORS, observed, todo, rng)
-        for row in points:
-            point = {n: float(np.clip(v, *PRIORS[n])) for n, v in zip(names, row, strict=True)}
-            study.enqueue_trial(point, user_attrs={"stage": "refine"})
-        study.optimize(objective, n_trials=todo)
+    try:
+        done = len(stage("design"))
+        if done < evaluations:
+            study.optimize(objective, n_trials=evaluations - done)
+        todo = refine - len(stage("refine"))
+        if todo > 0:
+            table = observed_table()
+            observed = {s: (table[s].received, table[s].trials) for s in STRATEGIES}
+            # Its own stream: the points do not depend on how many refinements came before.
+            rng = np.random.default_rng([seed, REFINE_STREAM, len(stage("refine"))])
+            evaluated = evaluations_of(study)
+            points = emulator.bootstrap(evaluated, list(names), PRIORS, observed, todo, rng)
+            for row in points:
+                point = {n: float(np.clip(v, *PRIORS[n])) for n, v in zip(names, row, strict=True)}
+                study.enqueue_trial(point, user_attrs={"stage": "refine"})
+            study.optimize(objective, n_trials=todo)
+    finally:
+        if pool is not None:
+            pool.close()
     return write_results(study, loaded, trials_per_strategy, seed, out, refine)
 
 

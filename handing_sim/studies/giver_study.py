@@ -15,7 +15,7 @@ from handing_sim.analysis.stats import wilson_interval
 from handing_sim.core import results_folder
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import LoadedScenario
-from handing_sim.studies.batch import Task, run_tasks
+from handing_sim.studies.batch import Task, WorkerPool, run_tasks
 from handing_sim.studies.experiment import condition_summary
 
 STRATEGIES = (
@@ -55,11 +55,14 @@ def simulate(
     backend: str = "process",
     strategies: Sequence[str] = STRATEGIES,
     on_record: Any = None,
+    pool: WorkerPool | None = None,
 ) -> dict[str, list[dict[str, Any]]]:
-    """Run the strategies on common seeds; returns the records per strategy."""
+    """Run the strategies on common seeds; returns the records per strategy. `pool`: worker
+    processes kept across calls (the process backend)."""
     tasks = [Task(s, k) for k in range(trials_per_strategy) for s in strategies]
     rows: dict[str, list[dict[str, Any]]] = {s: [] for s in strategies}
-    for task, record, _ in run_tasks(tasks, loaded.scenario, seed, params, backend, workers):
+    batch = run_tasks(tasks, loaded.scenario, seed, params, backend, workers, pool=pool)
+    for task, record, _ in batch:
         rows[task.condition].append(record)
         if on_record is not None:
             on_record(record)

@@ -57,6 +57,24 @@ def _init_worker(scenario: Scenario, master_seed: int, params: PedestrianParams 
     )
 
 
+def _reinit_worker(scenario: Scenario, master_seed: int, params: PedestrianParams | None) -> None:
+    """`_init_worker` for a worker kept from an earlier batch (`WorkerPool`): its worlds stay
+    when the new scenario builds the same ones (hall, scene, pedestrian slots), so the next
+    batch neither rebuilds them nor starts with an empty memo of robot-alone steps. A trial's
+    record does not depend on what a world ran before (tests/test_step_memo.py); the prefixes
+    start afresh (the cache matches scenario and parameters by identity, and these are new)."""
+    old = _WORKER.get("scenario")
+    worlds = (_WORKER.get("world"), _WORKER.get("full_world"))
+    _init_worker(scenario, master_seed, params)
+    if old is not None and _builds(old) == _builds(scenario):
+        _WORKER["world"], _WORKER["full_world"] = worlds
+
+
+def _builds(scenario: Scenario) -> tuple[Any, ...]:
+    """What a worker's worlds are built from (`_world`)."""
+    return (scenario.hall, scenario.scenario.scene, scenario.trial.pedestrian_slots)
+
+
 def groups(tasks: Iterable[Task]) -> Iterator[list[Task]]:
     """Consecutive tasks of the same trial index, as one job each, taken as they are needed."""
     return (list(job) for _, job in itertools.groupby(tasks, key=operator.attrgetter("trial")))
@@ -180,6 +198,12 @@ def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.n
     return task, record, arrays
 
 
+def _reinit_pool_worker(
+    scenario: Scenario, master_seed: int, params: PedestrianParams | None
+) -> None:
+    _reinit_worker(scenario, master_seed, params)
+
+
 def _init_pool_worker(
     scenario: Scenario, master_seed: int, params: PedestrianParams | None
 ) -> None:
@@ -229,9 +253,22 @@ class Worker:
         self.tasks.clear()
         self.start()
 
+    def reinit(self, init: tuple) -> None:
+        """Give the worker a new batch's scenario, seed and parameters (it keeps its worlds
+        where the scenario builds the same ones); a worker restarted later starts with them."""
+        self.init = init
+        try:
+            self.pool.submit(_reinit_pool_worker, *init).result()
+        except self.died:
+            self.restart()
+
 
 def schedule(
-    tasks: Iterable[Task], pool: list[Worker], attempt: int, steal: bool = False
+    tasks: Iterable[Task],
+    pool: list[Worker],
+    attempt: int,
+    steal: bool = False,
+    keep: bool = False,
 ) -> Iterator[tuple[Task, dict, Any]]:
     """Run `tasks` on `pool`, yielding each trial's result as it finishes. Each job (the
     conditions of one trial) goes to one worker, which runs them one after another; a task is
@@ -243,7 +280,8 @@ def schedule(
     before it, which shortens the end of the batch, where one worker would idle (the records are
     the same either way: `sim.trial.PrefixCache`). When a worker dies, the trial it was running
     is reported failed (and retried by the caller); the ones queued behind it never started
-    and go to the next free worker."""
+    and go to the next free worker. With `keep`, the workers are left running when every task
+    has finished (`WorkerPool`); otherwise they are stopped."""
     jobs = groups(tasks)
     requeued: deque[list[Task]] = deque()
     futures: dict[Future, tuple[Worker, Task]] = {}
@@ -308,14 +346,55 @@ def schedule(
         for worker in pool:
             worker.stop(wait=False)
         raise
-    for worker in pool:
-        worker.stop()
+    if not keep:
+        for worker in pool:
+            worker.stop()
 
 
 def process_batch(
     tasks: Iterable[Task], init: tuple, workers: int, attempt: int
 ) -> Iterator[tuple[Task, dict, Any]]:
     return schedule(tasks, [Worker(init) for _ in range(max(1, workers))], attempt, steal=True)
+
+
+class WorkerPool:
+    """Worker processes kept from one batch to the next: for a study that runs many batches
+    one after another (a calibration's evaluations, a sweep's points), each on its own
+    scenario, seed or parameters. Starting a batch's workers costs about a quarter of a second
+    (a fork, the worlds built, the first trial's cold caches and memo); a kept worker is given
+    the next batch's settings instead (`Worker.reinit`). The records are those of fresh
+    workers (tests/test_worker_pool.py). Use as a context manager; the workers stop on exit, or
+    when a batch is abandoned (an error, Ctrl-C), after which the next batch starts new ones."""
+
+    def __init__(self, workers: int) -> None:
+        self.size = max(1, int(workers))
+        self._workers: list[Worker] | None = None
+
+    def batch(
+        self, tasks: Iterable[Task], init: tuple, attempt: int
+    ) -> Iterator[tuple[Task, dict, Any]]:
+        """`process_batch` on the kept workers."""
+        if self._workers is None:
+            self._workers = [Worker(init) for _ in range(self.size)]
+        else:
+            for worker in self._workers:
+                worker.reinit(init)
+        try:
+            yield from schedule(tasks, self._workers, attempt, steal=True, keep=True)
+        except BaseException:
+            self._workers = None  # `schedule` stopped them mid-trial
+            raise
+
+    def close(self) -> None:
+        for worker in self._workers or ():
+            worker.stop()
+        self._workers = None
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def failed_record(task: Task, reason: str, attempt: int) -> tuple[Task, dict[str, Any], None]:
