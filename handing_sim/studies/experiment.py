@@ -22,7 +22,7 @@ from handing_sim.core.reactions import REACTIONS, Reaction
 from handing_sim.core.records import Status
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.sim.scenario import MAX_TRIALS_PER_CONDITION, LoadedScenario, Scenario
-from handing_sim.studies.batch import ResultsFile, Task, run_tasks, save_recording
+from handing_sim.studies.batch import ResultsFile, Task, WorkerPool, run_tasks, save_recording
 
 PACKAGES = results_folder.PACKAGES
 RUN_FILE = results_folder.RUN_FILE
@@ -258,13 +258,15 @@ def run_experiment(
     progress: bool = True,
     pedestrian_model: str | None = None,
     preload: Sequence[Callable[[], object]] = (),
+    pool: WorkerPool | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the experiment into `out`; returns the summary (also written). The
     folder is locked while the run writes into it, and its records are validated first
     (`core.results_folder`). `pedestrian_model`: a registered name or "package.module:Factory"
     in place of the scenario's [pedestrians] model (docs/pedestrian_models.md). `preload`:
     what the caller needs after the run (imports, such as `analysis.report.preload`), done in
-    a thread of this process while worker processes run the trials."""
+    a thread of this process while worker processes run the trials. `pool`: worker processes
+    kept across runs (a sweep's points; the process backend)."""
     if pedestrian_model is not None:
         from handing_sim.sim.trial import with_pedestrian_model  # MuJoCo loads on first use
 
@@ -288,6 +290,7 @@ def run_experiment(
             params,
             progress,
             preload,
+            pool,
         )
 
 
@@ -304,6 +307,7 @@ def _run_locked(
     params: PedestrianParams | None,
     progress: bool,
     preload: Sequence[Callable[[], object]],
+    pool: WorkerPool | None,
 ) -> dict[str, Any]:
     results_folder.check_links(out)
     results = ResultsFile(out)
@@ -338,7 +342,7 @@ def _run_locked(
     loaders = [] if backend == "serial" else [stats.preload, *preload]
     try:
         for task, record, arrays in run_tasks(
-            todo, loaded.scenario, seed, params, backend, workers, address
+            todo, loaded.scenario, seed, params, backend, workers, address, pool
         ):
             background.start(loaders)
             loaders = []

@@ -23,6 +23,7 @@ from handing_sim.core.errors import UserError
 from handing_sim.core.reactions import REACTIONS
 from handing_sim.pedestrians.calibrated import CALIBRATED_FILE, default_params
 from handing_sim.sim.scenario import LoadedScenario
+from handing_sim.studies.batch import WorkerPool
 from handing_sim.studies.experiment import check_count, run_experiment
 from handing_sim.studies.sweep import check_keys, point_scenario
 
@@ -86,6 +87,7 @@ def run_sensitivity(
             save_trajectories=False,
             params=base.with_values(values),
             progress=progress,
+            pool=pool,
         )
         by_condition = summary["conditions"].items()
         return {
@@ -101,19 +103,21 @@ def run_sensitivity(
         "one_at_a_time": {},
         "draws": [],
     }
-    for name, (lo, hi) in spread.items():
-        result["one_at_a_time"][name] = {
-            "low": {"value": lo, **outcome({name: lo}, f"{name}_low")},
-            "high": {"value": hi, **outcome({name: hi}, f"{name}_high")},
-        }
-    for k in range(draws):
-        # Joint draws keep the parameters' correlations (a high intercept with a strong effort
-        # weight, say); without them, independent uniform draws over the spread box.
-        if joint:
-            values = {n: float(v) for n, v in joint[int(rng.integers(len(joint)))].items()}
-        else:
-            values = {n: float(rng.uniform(lo, hi)) for n, (lo, hi) in spread.items()}
-        result["draws"].append({"values": values, **outcome(values, f"draw_{k:03d}")})
+    # Every run's batch on the same worker processes (WorkerPool).
+    with WorkerPool(workers) as pool:
+        for name, (lo, hi) in spread.items():
+            result["one_at_a_time"][name] = {
+                "low": {"value": lo, **outcome({name: lo}, f"{name}_low")},
+                "high": {"value": hi, **outcome({name: hi}, f"{name}_high")},
+            }
+        for k in range(draws):
+            # Joint draws keep the parameters' correlations (a high intercept with a strong effort
+            # weight, say); without them, independent uniform draws over the spread box.
+            if joint:
+                values = {n: float(v) for n, v in joint[int(rng.integers(len(joint)))].items()}
+            else:
+                values = {n: float(rng.uniform(lo, hi)) for n, (lo, hi) in spread.items()}
+            result["draws"].append({"values": values, **outcome(values, f"draw_{k:03d}")})
     result["prediction_interval95"] = {}
     result["reaction_prediction_interval95"] = {}
     for cond in conditions:

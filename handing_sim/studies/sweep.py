@@ -21,6 +21,7 @@ from handing_sim.core.errors import UserError
 from handing_sim.core.reactions import REACTIONS
 from handing_sim.pedestrians.calibrated import default_params
 from handing_sim.sim.scenario import MODEL_PREFIX, LoadedScenario
+from handing_sim.studies.batch import WorkerPool
 from handing_sim.studies.experiment import check_count, run_experiment
 
 # A sweep's caps, checked before anything is allocated: values per key and points in all.
@@ -114,35 +115,38 @@ def run_sweep(
     rows: list[dict[str, Any]] = []
     conditions = loaded.scenario.experiment.conditions
     points = itertools.product(*(values for _, values in grid))
-    for index, point in enumerate(points):
-        point_loaded = point_scenario(loaded, keys, point)
-        summary = run_experiment(
-            point_loaded,
-            conditions,
-            trials_per_condition,
-            seed,
-            out / f"point_{index:03d}",
-            workers=workers,
-            backend=backend,
-            save_trajectories=False,
-            progress=progress,
-        )
-        for cond, s in summary["conditions"].items():
-            row: dict[str, Any] = dict(zip(keys, point, strict=True))
-            row.update(
-                point=index,
-                condition=cond,
-                trials=s["trials"],
-                received=s["received"],
-                success_ratio=s["success_ratio"],
-                ci_low=s["ci95"][0],
-                ci_high=s["ci95"][1],
+    # The points' batches run one after another on the same worker processes (WorkerPool).
+    with WorkerPool(workers) as pool:
+        for index, point in enumerate(points):
+            point_loaded = point_scenario(loaded, keys, point)
+            summary = run_experiment(
+                point_loaded,
+                conditions,
+                trials_per_condition,
+                seed,
+                out / f"point_{index:03d}",
+                workers=workers,
+                backend=backend,
+                save_trajectories=False,
+                progress=progress,
+                pool=pool,
             )
-            for reaction in REACTIONS:
-                row[f"share_{reaction.value}"] = (
-                    s["reactions"][reaction.value] / s["trials"] if s["trials"] else None
+            for cond, s in summary["conditions"].items():
+                row: dict[str, Any] = dict(zip(keys, point, strict=True))
+                row.update(
+                    point=index,
+                    condition=cond,
+                    trials=s["trials"],
+                    received=s["received"],
+                    success_ratio=s["success_ratio"],
+                    ci_low=s["ci95"][0],
+                    ci_high=s["ci95"][1],
                 )
-            rows.append(row)
+                for reaction in REACTIONS:
+                    row[f"share_{reaction.value}"] = (
+                        s["reactions"][reaction.value] / s["trials"] if s["trials"] else None
+                    )
+                rows.append(row)
     text = io.StringIO(newline="")
     writer = csv.DictWriter(text, fieldnames=list(rows[0]))
     writer.writeheader()
