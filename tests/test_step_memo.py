@@ -22,6 +22,7 @@ from handing_sim.sim.trial import run_trial
 from handing_sim.sim.world import World
 
 _WORLD = World(n_pedestrians=3)
+_BESIDE_WALLS = World(n_pedestrians=0)  # a model no test edits: the robot alone is trusted
 # Besides what tests/_mjdata.py copies: what a replayed last step must also leave as it was.
 _EXTRA = ("xquat", "geom_xpos", "qfrc_constraint", "actuator_force")
 
@@ -210,3 +211,101 @@ def test_capacity_drops_the_least_recent() -> None:
     world.data.qvel[0] = 4e-3
     assert world.advance_alone(ids, plan, starts)
     memo.capacity = 4096
+
+
+def _physics_arrays(m: object) -> dict[str, bytes]:
+    """The model arrays that enter a step of the robot's physics: bodies, joints, dofs,
+    actuators, options and the model's statistics (the geoms' addresses left out: the robot
+    alone has fewer geoms)."""
+    skip = ("body_geomadr", "body_geomnum", "body_bvhadr", "body_bvhnum")
+    out = {
+        name: np.asarray(getattr(m, name)).tobytes()
+        for name in dir(m)
+        if name.startswith(("body_", "jnt_", "dof_", "actuator_"))
+        and name not in skip
+        and isinstance(getattr(m, name), np.ndarray)
+    }
+    opt, stat = m.opt, m.stat  # type: ignore[attr-defined]
+    out["opt"] = repr([getattr(opt, f) for f in dir(opt) if not f.startswith("_")]).encode()
+    out["stat"] = repr([getattr(stat, f) for f in dir(stat) if not f.startswith("_")]).encode()
+    return out
+
+
+def test_the_robot_alone_has_the_worlds_physics() -> None:
+    world = World(n_pedestrians=0)  # the same bodies and dofs as the robot alone
+    full = _physics_arrays(world.model)
+    for statics in (frozenset(), frozenset({"wall0_south", "wall6_west"})):
+        model, _ = world._robot_alone(*({(): (0.0, 0.0)}.get(tuple(statics), (-5.5, -3.5))))
+        assert _physics_arrays(model) == full
+        names = [model.geom(g).name for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
+        assert names == ["floor", *sorted(statics)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=32, max_size=32))
+def test_every_robot_geom_lies_within_its_reach(unit: list[float]) -> None:
+    # ROBOT_REACH bounds, seen from above, every robot geom that collides, in any posture
+    # within the joints' ranges (a hinge without a range: a whole turn).
+    import mujoco
+
+    from handing_sim.sim.world import ROBOT_REACH
+
+    world = _WORLD
+    m, d = world.model, mujoco.MjData(world.model)
+    for j in range(m.njnt):
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+            lo, hi = m.jnt_range[j] if m.jnt_limited[j] else (-np.pi, np.pi)
+            d.qpos[m.jnt_qposadr[j]] = lo + (hi - lo) * (unit[j % len(unit)] + 1.0) / 2.0
+    mujoco.mj_kinematics(m, d)
+    base = d.xpos[world.robot_body, :2]
+    for g in world.robot_geoms():
+        if m.geom_contype[g] or m.geom_conaffinity[g]:
+            assert np.hypot(*(d.geom_xpos[g, :2] - base)) + m.geom_rbound[g] < ROBOT_REACH
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    spot=st.sampled_from(["middle", "south", "east", "corner", "north_door"]),
+)
+def test_a_step_beside_a_wall_on_the_robot_alone_is_the_step(seed: int, spot: str) -> None:
+    """The robot alone holds the walls the robot can reach in the control step, and no others:
+    driving into a wall, along one or in a corner, its steps are the world's, bit for bit."""
+    rng = np.random.default_rng(seed)
+    gap = float(rng.uniform(0.27, 0.4))  # from the base's centre to the wall: its chassis is 0.3
+    x, y = {
+        "middle": (0.0, 0.0),
+        "south": (float(rng.uniform(-5, 5)), -4.0 + gap),
+        "east": (6.0 - gap, float(rng.uniform(-2.5, 2.5))),
+        "corner": (-6.0 + gap, -4.0 + gap),
+        "north_door": (float(rng.uniform(0.5, 3.5)), 4.0 - gap),
+    }[spot]
+    world = _BESIDE_WALLS
+    world.memo.clear()
+    world.reset((x, y, float(rng.uniform(-np.pi, np.pi))))  # trusts the model again
+    world.forward()
+    acts = Actuators(world)
+    alone = World._advance_robot_alone
+    used: list[bool] = []
+
+    def spy(self: World, *args: object) -> bool:
+        used.append(alone(self, *args))  # type: ignore[arg-type]
+        return used[-1]
+
+    World._advance_robot_alone = spy  # type: ignore[method-assign]
+    try:
+        for _ in range(4):  # control steps from rest, toward a wall or along it
+            acts.base.command(float(rng.uniform(-0.7, 0.7)), float(rng.uniform(-0.8, 0.8)))
+            acts.arm_target = acts.arm_target + rng.uniform(-0.5, 0.5, size=4)
+            plan, starts = acts.plan_runs(20, world.dt)
+            saved = world.integration_state()
+            world.memo.enabled = False
+            world.advance_alone(acts.plan_ids, plan, starts)
+            stepped = _mjdata(world)
+            world.memo.enabled = True
+            world.set_integration_state(saved)
+            assert not world.advance_alone(acts.plan_ids, plan, starts)  # not held: run
+            _same(_mjdata(world), stepped)
+    finally:
+        World._advance_robot_alone = alone  # type: ignore[method-assign]
+    assert used == [True] * 4

@@ -69,6 +69,37 @@ def build_model(geometry: Geometry, n_pedestrians: int, scene_path: Path) -> muj
         raise AssetError(f"{scene_path}: does not compile: {one_line(exc)}") from None
 
 
+def build_robot_alone(
+    geometry: Geometry, scene_path: Path, statics: frozenset[str]
+) -> mujoco.MjModel:
+    """The scene's robot alone, for the physics steps in which nothing but the floor and the
+    static geoms named in `statics` (walls, obstacles) can touch it (World.advance_alone).
+    Left out besides the pedestrian pool: every other static geom, and all that feeds nothing
+    back into the physics: the robot's geoms that collide with nothing (they have no mass:
+    the `visual` class's density is 0), sensors, cameras and lights. A static geom the robot
+    cannot reach makes no contact, so its steps are the full world's, bit for bit
+    (tests/test_step_memo.py); a box it cannot reach still costs a narrow-phase test per
+    robot geom at every step, since a wall's bounding sphere spans half the hall."""
+    spec = _load_spec(scene_path)
+    _add_walls(spec, geometry)
+    for geom in list(spec.worldbody.geoms):
+        if geom.type != mujoco.mjtGeom.mjGEOM_PLANE and geom.name not in statics:
+            spec.delete(geom)
+    for body in spec.bodies:
+        if body.mocap:  # the flyer: its mass is its own (a mocap body's moves nothing)
+            continue
+        for geom in list(body.geoms):
+            if geom.contype == 0 and geom.conaffinity == 0:
+                spec.delete(geom)
+    for element in [*spec.sensors, *spec.cameras, *spec.lights]:
+        spec.delete(element)
+    try:
+        return spec.compile()
+    except Exception as exc:
+        message = f"{scene_path}: the robot alone does not compile: {one_line(exc)}"
+        raise AssetError(message) from None
+
+
 FLYER_SITE_SENSOR = "r_clip_pos"
 
 

@@ -32,6 +32,7 @@ from handing_sim.sim.scene import (
     PED_TORSO_RADIUS,
     POOL_LIMIT,
     build_model,
+    build_robot_alone,
     one_line,
     park,
     ped_shapes,
@@ -68,6 +69,18 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
 
 # The model fields activate_pedestrian changes (a trial's only edits to the model).
 _SHAPE_FIELDS = ("geom_size", "geom_pos", "geom_rbound", "geom_aabb")
+# The robot alone leaves out the walls and obstacles it cannot reach within a control step
+# (World._advance_robot_alone): every robot geom that collides lies within ROBOT_REACH of the
+# base's origin, seen from above, whatever the joints (tests/test_step_memo.py checks this over
+# the joints' ranges), and the base moves less than STEP_TRAVEL in a control step (0.07 m at
+# its top speed; a larger move discards the steps on the robot alone).
+ROBOT_REACH = 1.0  # m
+STEP_TRAVEL = 0.5  # m
+# What the robot alone holds as the full model does, though its compiler derives it from geoms
+# it leaves out: a rotational dof's length scale (read by MuJoCo's sleeping of trees) and the
+# model's mean sizes.
+_ALONE_COPIED = ("dof_length",)
+_STAT_COPIED = ("meaninertia", "meanmass", "meansize", "extent", "center")
 
 
 @dataclass(frozen=True)
@@ -182,7 +195,9 @@ class World:
         # The robot alone (the same scene without pedestrian bodies), for the physics steps of
         # those control steps that no step before it (advance_alone): built on first use, and
         # used only while the model is the one built here (its fingerprint, now).
-        self._alone: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        # One per set of walls and obstacles within the robot's reach (usually none).
+        self._alone: dict[frozenset[str], tuple[mujoco.MjModel, mujoco.MjData]] = {}
+        self._statics = _static_boxes(m)
         self._built_as = model_fingerprint(m, self._ped_geoms)
 
     @property
@@ -341,10 +356,8 @@ class World:
         n = len(plan)
         if n < 2 or self.memo.fingerprint != self._built_as:
             return False
-        if self._alone is None:
-            alone = build_model(self.geometry, 0, self.scene_path)
-            self._alone = (alone, mujoco.MjData(alone))
-        am, ad = self._alone
+        x, y, _ = self._robot_xy_yaw()
+        am, ad = self._robot_alone(x, y)
         mujoco.mj_setState(am, ad, state, MEMO_SPEC)
         ad.time = self.data.time
         seen = ad.warning.number.tobytes()
@@ -356,10 +369,33 @@ class World:
             mujoco.mj_step(am, ad, min(end, n - 1) - k)
         if ad.warning.number.tobytes() != seen:
             return False
+        root = self._qpos_root
+        ax, ay = ad.qpos[root : root + 2].tolist()
+        if math.hypot(ax - x, ay - y) >= STEP_TRAVEL:  # out of the walls' margin: not trusted
+            return False
         mujoco.mj_getState(am, ad, state, MEMO_SPEC)
         mujoco.mj_setState(self.model, self.data, state, MEMO_SPEC)
         self.data.time = ad.time
         return True
+
+    def _robot_alone(self, x: float, y: float) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The robot alone with the walls and obstacles it can reach in a control step from
+        its base at (x, y) (built on first use)."""
+        reach = ROBOT_REACH + STEP_TRAVEL
+        near = frozenset(
+            name
+            for name, x0, y0, x1, y1 in self._statics
+            if math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) <= reach
+        )
+        alone = self._alone.get(near)
+        if alone is None:
+            model = build_robot_alone(self.geometry, self.scene_path, near)
+            for name in _ALONE_COPIED:
+                getattr(model, name)[:] = getattr(self.model, name)
+            for name in _STAT_COPIED:
+                setattr(model.stat, name, getattr(self.model.stat, name))
+            alone = self._alone[near] = (model, mujoco.MjData(model))
+        return alone
 
     def advance_runs(
         self, ctrl_ids: np.ndarray, plan: np.ndarray, starts: list[int], n: int | None = None
@@ -769,3 +805,23 @@ class World:
         for renderer in self._renderers.values():
             renderer.close()
         self._renderers.clear()
+
+
+def _static_boxes(m: mujoco.MjModel) -> list[tuple[str, float, float, float, float]]:
+    """The static geoms that collide, but the floor's planes (walls and obstacles): each one's
+    name and the box it covers seen from above (x0, y0, x1, y1), from its bounding box turned
+    into the world's axes."""
+    boxes = []
+    rot = np.empty(9)
+    for g in range(m.ngeom):
+        static = m.geom_bodyid[g] == 0 and m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE
+        if not static or not (m.geom_contype[g] or m.geom_conaffinity[g]):
+            continue
+        mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+        r = rot.reshape(3, 3)
+        centre = m.geom_pos[g] + r @ m.geom_aabb[g, :3]
+        half = np.abs(r) @ m.geom_aabb[g, 3:]
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+        lo, hi = centre[:2] - half[:2], centre[:2] + half[:2]
+        boxes.append((name, float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
+    return boxes
