@@ -23,7 +23,12 @@
   <!-- implicitfast: with Euler at 5 ms the velocity-servoed wheels tipped the robot within
        0.2 s; implicitfast integrates the actuators' damping implicitly and was stable at 2 and
        5 ms on these machines. 5 ms keeps a 30-pedestrian hall near 100x real time. -->
-  <option timestep="0.005" integrator="implicitfast"/>
+  <!-- Island discovery off: the robot is the scene's only kinematic tree with dofs (people and
+       the flyer are mocap bodies), so every constraint falls in one island, whose solve is the
+       whole model's, bit for bit; discovering it cost about 2 us of a 29 us step. -->
+  <option timestep="0.005" integrator="implicitfast">
+    <flag island="disable"/>
+  </option>
 
   <default>
     <default class="robovie">
