@@ -224,3 +224,40 @@ def test_a_pedestrian_walking_into_the_robot_bumps_it_but_cannot_topple_it(world
     assert touched > 0
     assert lowest > math.cos(math.radians(5))
     assert np.linalg.norm(world.robot_pose()[:2]) < 0.5
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_island_discovery_off_changes_no_float(seed: int) -> None:
+    # assets/robovie.xml turns MuJoCo's island discovery off for speed: with one kinematic tree
+    # with dofs (the robot), the one island's solve is the whole model's. Stepped both ways,
+    # the robot driving and swinging its arm into a pedestrian beside a wall (contacts with
+    # the floor, a person, a wall and the joints' limits), the states are the same bit for bit.
+    import mujoco
+
+    rng = np.random.default_rng(seed)
+    yaw = float(rng.uniform(-3, 3))
+    worlds = []
+    for islands in (False, True):
+        w = World(n_pedestrians=2)
+        if islands:
+            w.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+        w.reset((5.72, -3.72, yaw))  # its chassis (0.3 m) 2 cm into two walls
+        w.activate_pedestrian(0, 1.7)
+        xy = np.array([[5.25, -3.25], [0.0, 0.0]])
+        w.set_pedestrians(np.arange(2), xy, np.zeros(2), np.c_[xy, [0.9, 0.9]])
+        worlds.append((w, Stepper(w)))
+    assert worlds[0][0].model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    touched = 0
+    for _ in range(30):
+        command = RobotCommand(v=float(rng.uniform(-0.7, 0.7)), omega=float(rng.uniform(-1, 1)))
+        arm = rng.uniform(-2.0, 2.0, size=4)
+        for _, stepper in worlds:
+            stepper.actuators.apply(command)
+            stepper.actuators.arm_target = stepper.actuators.arm_target * 0.0 + arm
+            stepper.drive(20)
+        (a, _), (b, _) = worlds
+        assert a.data.ncon == b.data.ncon
+        touched = max(touched, a.data.ncon)
+        for name in ("qpos", "qvel", "qacc", "qacc_warmstart", "efc_force"):
+            assert getattr(a.data, name).tobytes() == getattr(b.data, name).tobytes(), name
+    assert touched > 4  # besides the wheels and casters: walls or the person
