@@ -129,3 +129,45 @@ def test_a_trial_whose_scripted_steps_all_fall_back_is_the_plain_trial(
     assert fast == slow
     for name in fast_arrays:
         np.testing.assert_array_equal(fast_arrays[name], slow_arrays[name], err_msg=name)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), corner=st.booleans())
+def test_scripted_steps_on_the_lean_scene_are_the_worlds(seed: int, corner: bool) -> None:
+    # All but the last of the steps run on the lean scene (the pool, only the walls the robot
+    # can reach, nothing that feeds nothing back), the last here: the same mjData and flyer
+    # sites as the whole rollout on this world, people bumping into the robot, in the middle
+    # of the hall or pressed into a corner (two walls within reach, touching its chassis).
+    world, acts, plan, ids, points, quat = _setup(seed)
+    if corner:
+        offset = np.array([-5.72, -3.72]) - world.robot_pose()[:2]
+        pose = world.robot_pose()
+        world.reset((pose[0] + offset[0], pose[1] + offset[1], pose[2]))
+        body_xy = points[:, :, :2] + offset
+        points = np.concatenate([body_xy, points[:, :, 2:]], axis=2)
+        slots = np.arange(4)
+        first = points[0, :4, :2] - (points[1, :4, :2] - points[0, :4, :2])
+        world.set_pedestrians(slots, first, np.zeros(4), np.c_[first, np.full(4, 0.8)])
+        world.forward()
+    start = world.integration_state()
+    lean = World._scripted_lean
+    ran: list[bool] = []
+
+    def spy(self: World, *args: object) -> object:
+        out = lean(self, *args)  # type: ignore[arg-type]
+        ran.append(out is not False)
+        return out
+
+    World._scripted_lean = spy  # type: ignore[method-assign]
+    try:
+        lean_sites = world.advance_scripted(acts.plan_ids, plan, ids, points, quat, True)
+        lean_data = mjdata(world)
+        world.set_integration_state(start)
+        World._scripted_lean = lambda self, *args: False  # type: ignore[method-assign]
+        sites = world.advance_scripted(acts.plan_ids, plan, ids, points, quat, True)
+    finally:
+        World._scripted_lean = lean  # type: ignore[method-assign]
+    assert ran == [True]
+    for name, value in mjdata(world).items():
+        np.testing.assert_array_equal(lean_data[name], value, err_msg=name)
+    np.testing.assert_array_equal(lean_sites, sites)

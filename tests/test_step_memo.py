@@ -234,8 +234,11 @@ def _physics_arrays(m: object) -> dict[str, bytes]:
 def test_the_robot_alone_has_the_worlds_physics() -> None:
     world = World(n_pedestrians=0)  # the same bodies and dofs as the robot alone
     full = _physics_arrays(world.model)
-    for statics in (frozenset(), frozenset({"wall0_south", "wall6_west"})):
-        model, _ = world._robot_alone(*({(): (0.0, 0.0)}.get(tuple(statics), (-5.5, -3.5))))
+    assert world._reachable(0.0, 0.0) == frozenset()
+    corner = world._reachable(-5.5, -3.5)
+    assert corner == frozenset({"wall0_south", "wall6_west"})
+    for statics in (frozenset(), corner):
+        model, _ = world._robot_alone(statics)
         assert _physics_arrays(model) == full
         names = [model.geom(g).name for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
         assert names == ["floor", *sorted(statics)]

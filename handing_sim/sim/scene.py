@@ -73,13 +73,31 @@ def build_robot_alone(
     geometry: Geometry, scene_path: Path, statics: frozenset[str]
 ) -> mujoco.MjModel:
     """The scene's robot alone, for the physics steps in which nothing but the floor and the
-    static geoms named in `statics` (walls, obstacles) can touch it (World.advance_alone).
-    Left out besides the pedestrian pool: every other static geom, and all that feeds nothing
-    back into the physics: the robot's geoms that collide with nothing (they have no mass:
-    the `visual` class's density is 0), sensors, cameras and lights. A static geom the robot
-    cannot reach makes no contact, so its steps are the full world's, bit for bit
-    (tests/test_step_memo.py); a box it cannot reach still costs a narrow-phase test per
-    robot geom at every step, since a wall's bounding sphere spans half the hall."""
+    static geoms named in `statics` (walls, obstacles) can touch it (World.advance_alone):
+    `build_lean` without pedestrians."""
+    return _compiled(_lean_spec(geometry, scene_path, statics), scene_path, "the robot alone")
+
+
+def build_lean(
+    geometry: Geometry, n_pedestrians: int, scene_path: Path, statics: frozenset[str]
+) -> mujoco.MjModel:
+    """`build_model`'s scene for stepping while nothing but the floor and the static geoms
+    named in `statics` (walls, obstacles) can touch the robot (World.advance_scripted): the
+    same pedestrian pool and the flyer site's sensor; left out are every other static geom,
+    and all that feeds nothing back into the physics: the robot's geoms that collide with
+    nothing (they have no mass: the `visual` class's density is 0), the scene's own sensors,
+    cameras and lights. A static geom the robot cannot reach makes no contact, so its steps
+    are the full model's, bit for bit (tests/test_step_memo.py, tests/test_scripted_steps.py);
+    a box it cannot reach still costs a narrow-phase test per robot geom at every step, since
+    a wall's bounding sphere spans half the hall. The bodies, joints, actuators and mocap
+    bodies are the full model's, in the same order."""
+    spec = _lean_spec(geometry, scene_path, statics)
+    _add_pedestrians(spec, int(n_pedestrians))
+    _add_flyer_site_sensor(spec)
+    return _compiled(spec, scene_path, "the lean scene")
+
+
+def _lean_spec(geometry: Geometry, scene_path: Path, statics: frozenset[str]) -> mujoco.MjSpec:
     spec = _load_spec(scene_path)
     _add_walls(spec, geometry)
     for geom in list(spec.worldbody.geoms):
@@ -93,11 +111,14 @@ def build_robot_alone(
                 spec.delete(geom)
     for element in [*spec.sensors, *spec.cameras, *spec.lights]:
         spec.delete(element)
+    return spec
+
+
+def _compiled(spec: mujoco.MjSpec, scene_path: Path, what: str) -> mujoco.MjModel:
     try:
         return spec.compile()
     except Exception as exc:
-        message = f"{scene_path}: the robot alone does not compile: {one_line(exc)}"
-        raise AssetError(message) from None
+        raise AssetError(f"{scene_path}: {what} does not compile: {one_line(exc)}") from None
 
 
 FLYER_SITE_SENSOR = "r_clip_pos"

@@ -31,6 +31,7 @@ from handing_sim.sim.scene import (
     PED_HEIGHT_RANGE,
     PED_TORSO_RADIUS,
     POOL_LIMIT,
+    build_lean,
     build_model,
     build_robot_alone,
     one_line,
@@ -197,6 +198,12 @@ class World:
         # used only while the model is the one built here (its fingerprint, now).
         # One per set of walls and obstacles within the robot's reach (usually none).
         self._alone: dict[frozenset[str], tuple[mujoco.MjModel, mujoco.MjData]] = {}
+        # The same for advance_scripted's steps: the whole pool, without what the robot cannot
+        # reach or what feeds nothing back (scene.build_lean); with each its pedestrians'
+        # geoms, by slot, whose shapes it takes from this model before it steps.
+        self._lean: dict[frozenset[str], tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]] = {}
+        self._shape_geoms = np.concatenate([self._ped_torso, self._ped_head])
+        self._lean_state = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
         self._statics = _static_boxes(m)
         self._built_as = model_fingerprint(m, self._ped_geoms)
 
@@ -357,7 +364,7 @@ class World:
         if n < 2 or self.memo.fingerprint != self._built_as:
             return False
         x, y, _ = self._robot_xy_yaw()
-        am, ad = self._robot_alone(x, y)
+        am, ad = self._robot_alone(self._reachable(x, y))
         mujoco.mj_setState(am, ad, state, MEMO_SPEC)
         ad.time = self.data.time
         seen = ad.warning.number.tobytes()
@@ -378,22 +385,37 @@ class World:
         self.data.time = ad.time
         return True
 
-    def _robot_alone(self, x: float, y: float) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        """The robot alone with the walls and obstacles it can reach in a control step from
-        its base at (x, y) (built on first use)."""
+    def _reachable(self, x: float, y: float) -> frozenset[str]:
+        """The walls and obstacles the robot can reach in a control step from its base at
+        (x, y)."""
         reach = ROBOT_REACH + STEP_TRAVEL
-        near = frozenset(
+        return frozenset(
             name
             for name, x0, y0, x1, y1 in self._statics
             if math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) <= reach
         )
+
+    def _lean_world(self, near: frozenset[str]) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """This world's lean scene with the walls and obstacles `near` (built on first use),
+        its pedestrians shaped as this model's are now."""
+        lean = self._lean.get(near)
+        if lean is None:
+            model = build_lean(self.geometry, self.n_pedestrians, self.scene_path, near)
+            _copy_derived(model, self.model)
+            names = [self.model.geom(int(g)).name for g in self._shape_geoms]
+            ids = np.array([model.geom(name).id for name in names], dtype=int)
+            lean = self._lean[near] = (model, mujoco.MjData(model), ids)
+        model, data, ids = lean
+        for name in _SHAPE_FIELDS:
+            getattr(model, name)[ids] = getattr(self.model, name)[self._shape_geoms]
+        return model, data
+
+    def _robot_alone(self, near: frozenset[str]) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The robot alone with the walls and obstacles `near` (built on first use)."""
         alone = self._alone.get(near)
         if alone is None:
             model = build_robot_alone(self.geometry, self.scene_path, near)
-            for name in _ALONE_COPIED:
-                getattr(model, name)[:] = getattr(self.model, name)
-            for name in _STAT_COPIED:
-                setattr(model.stat, name, getattr(self.model.stat, name))
+            _copy_derived(model, self.model)
             alone = self._alone[near] = (model, mujoco.MjData(model))
         return alone
 
@@ -443,6 +465,10 @@ class World:
         rows[1:, quat0 : quat0 + 4 * nm].reshape(n - 1, nm, 4)[:, mocap_ids] = quat
         state0 = self._state0
         mujoco.mj_getState(m, d, state0[0], _FULLPHYSICS)
+        if n >= 2 and self.memo.fingerprint == self._built_as:
+            sites = self._scripted_lean(control, state0, flyer_sites)
+            if sites is not False:
+                return sites
         sensors = np.empty((1, n, m.nsensordata)) if flyer_sites else None
         # The rollout restarts the warning counts from zero: add back those already accepted.
         seen = self._warn_count.copy()
@@ -463,6 +489,44 @@ class World:
         # The sensor copies site_xpos as each step's kinematics (before its integration) left
         # it: what hand_position() reads after that step.
         return sensors[0, :, self._clip_sensor : self._clip_sensor + 3]
+
+    def _scripted_lean(
+        self, control: np.ndarray, state0: np.ndarray, flyer_sites: bool
+    ) -> np.ndarray | bool | None:
+        """`advance_scripted`'s steps but the last on the lean scene (`_lean_world`), whose
+        state then goes into this world for the last: the same floats, since the geoms the
+        lean scene leaves out make no contact and feed nothing back, and the last step here
+        computes every derived quantity. False, with nothing changed, if a lean step warned
+        (this world then runs them, and warns where it would have)."""
+        m, d, n = self.model, self.data, control.shape[1]
+        x, y, _ = self._robot_xy_yaw()
+        lm, ld = self._lean_world(self._reachable(x, y))
+        sensors = np.empty((1, n - 1, lm.nsensordata)) if flyer_sites else None
+        assert self._rollout is not None
+        self._rollout.rollout(
+            [lm],
+            [ld],
+            state0,
+            control[:, : n - 1],
+            control_spec=_USER,
+            skip_checks=True,
+            nstep=n - 1,
+            initial_warmstart=d.qacc_warmstart.reshape(1, -1).copy(),
+            sensordata=sensors,
+        )
+        if ld.warning.number.any():
+            return False
+        state = self._lean_state
+        mujoco.mj_getState(lm, ld, state, _INTEGRATION)
+        mujoco.mj_setState(m, d, state, _INTEGRATION)
+        mujoco.mj_setState(m, d, control[0, n - 1], _USER)  # the last step's inputs
+        mujoco.mj_step(m, d)
+        if sensors is None:
+            return None
+        sites = np.empty((n, 3))
+        sites[: n - 1] = sensors[0, :, :3]  # the lean scene's only sensor: the flyer site's
+        sites[n - 1] = d.sensordata[self._clip_sensor : self._clip_sensor + 3]
+        return sites
 
     def integration_state(self) -> tuple[np.ndarray, np.ndarray]:
         """What the next physics steps start from (MuJoCo's integration state: time, positions,
@@ -825,3 +889,11 @@ def _static_boxes(m: mujoco.MjModel) -> list[tuple[str, float, float, float, flo
         lo, hi = centre[:2] - half[:2], centre[:2] + half[:2]
         boxes.append((name, float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
     return boxes
+
+
+def _copy_derived(lean: mujoco.MjModel, full: mujoco.MjModel) -> None:
+    """What a lean model's compiler derives from geoms it left out, as the full model has it."""
+    for name in _ALONE_COPIED:
+        getattr(lean, name)[:] = getattr(full, name)
+    for name in _STAT_COPIED:
+        setattr(lean.stat, name, getattr(full.stat, name))
