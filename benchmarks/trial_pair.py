@@ -4,9 +4,10 @@ versions on a loaded machine, where runs of benchmarks/trial_cpu.py minutes apar
 in its own worker process (its own tree first on the path); the workers take the same trial
 in turn, the order swapped every trial, so both see the same load.
 
-    python benchmarks/trial_pair.py BEFORE_TREE AFTER_TREE [--trials 12]
+    python benchmarks/trial_pair.py BEFORE_TREE AFTER_TREE [--trials 12] [--scenario PATH]
 
-Trials 0..k-1 of both conditions (after one to warm the caches) on one world per worker. Per
+Trials 0..k-1 of every condition of the scenario (default the field experiment; the human
+givers' trials with `--scenario scenarios/giver_study.toml`) (after one to warm the caches) on one world per worker. Per
 checkout: the trials' CPU seconds, those of their physics (mj_step calls and the rollout
 calls that run some control steps' physics steps in one go) and the rest; then the line
 `pair: rest X.XXX, total Y.YYY (after over before)`."""
@@ -46,9 +47,10 @@ def timed_rollout(*args, **kwargs):
         physics[0] += time.process_time() - t0
 
 mujoco.mj_step, mujoco.rollout.Rollout.rollout = timed_step, timed_rollout
-loaded = scenario.load()
-world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
-run_trial(loaded.scenario, "proposed", 0, 1, world=world)  # caches warm
+loaded = scenario.load(sys.argv[1] or None)
+sc = loaded.scenario
+world = World(sc.hall, n_pedestrians=sc.trial.pedestrian_slots, scene=sc.scenario.scene)
+run_trial(sc, sc.experiment.conditions[0], 0, 1, world=world)  # caches warm
 print("ready", flush=True)
 for line in sys.stdin:
     trial, condition = line.split()
@@ -58,10 +60,10 @@ for line in sys.stdin:
 """
 
 
-def _start(tree: Path) -> subprocess.Popen[str]:
+def _start(tree: Path, scenario: str) -> subprocess.Popen[str]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     worker = subprocess.Popen(
-        [sys.executable, "-c", _WORKER],
+        [sys.executable, "-c", _WORKER, scenario],
         cwd=tree,
         env=env,
         stdin=subprocess.PIPE,
@@ -79,13 +81,18 @@ def main() -> None:
     parser.add_argument("before", type=Path)
     parser.add_argument("after", type=Path)
     parser.add_argument("--trials", type=int, default=12)
+    parser.add_argument("--scenario", default="", help="scenario TOML (default: the field's)")
     args = parser.parse_args()
     trees = [args.before.resolve(), args.after.resolve()]
-    workers = [_start(tree) for tree in trees]
+    scenario_path = str(Path(args.scenario).resolve()) if args.scenario else ""
+    workers = [_start(tree, scenario_path) for tree in trees]
+    from handing_sim.sim import scenario
+
+    conditions = scenario.load(scenario_path or None).scenario.experiment.conditions
     totals = [[0.0, 0.0], [0.0, 0.0]]  # per checkout: CPU s, physics CPU s
     try:
         for k in range(args.trials):
-            for condition in ("proposed", "frontal"):
+            for condition in conditions:
                 for i in (0, 1) if k % 2 == 0 else (1, 0):
                     worker = workers[i]
                     assert worker.stdin is not None and worker.stdout is not None
@@ -101,7 +108,7 @@ def main() -> None:
             worker.wait()
     for tree, (cpu, physics) in zip(trees, totals, strict=True):
         print(
-            f"{tree}: {2 * args.trials} trials, {cpu:.2f} CPU s = physics {physics:.2f} + rest "
+            f"{tree}: {len(conditions) * args.trials} trials, {cpu:.2f} CPU s = physics {physics:.2f} + rest "
             f"{cpu - physics:.2f}; {cpu / physics:.2f}x own physics"
         )
     (cpu0, phys0), (cpu1, phys1) = totals

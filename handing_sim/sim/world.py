@@ -77,6 +77,7 @@ _SHAPE_FIELDS = ("geom_size", "geom_pos", "geom_rbound", "geom_aabb")
 # its top speed; a larger move discards the steps on the robot alone).
 ROBOT_REACH = 1.0  # m
 STEP_TRAVEL = 0.5  # m
+_REACH_MARGIN = 0.5  # m: how far the robot moves before the walls within reach are listed again
 # What the robot alone holds as the full model does, though its compiler derives it from geoms
 # it leaves out: a rotational dof's length scale (read by MuJoCo's sleeping of trees) and the
 # model's mean sizes.
@@ -201,8 +202,10 @@ class World:
         # The same for advance_scripted's steps: the whole pool, without what the robot cannot
         # reach or what feeds nothing back (scene.build_lean); with each its pedestrians'
         # geoms, by slot, whose shapes it takes from this model before it steps.
-        self._lean: dict[frozenset[str], tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]] = {}
+        self._lean: dict[frozenset[str], list] = {}
         self._shape_geoms = np.concatenate([self._ped_torso, self._ped_head])
+        self._shapes = 0  # counts the writes of pedestrians' shapes (activate_pedestrian, restore)
+        self._near: tuple[float, float, frozenset[str]] = (math.inf, math.inf, frozenset())
         self._lean_state = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
         self._statics = _static_boxes(m)
         self._built_as = model_fingerprint(m, self._ped_geoms)
@@ -281,6 +284,7 @@ class World:
             raise ValueError("world snapshot taken from a world of another model")
         m = self.model
         mujoco.mj_copyData(self.data, m, snap.data)
+        self._shapes += 1
         for name, src in zip(_SHAPE_FIELDS, snap.geoms, strict=True):
             getattr(m, name)[:] = src
         self._flyer_holder = snap.flyer_holder
@@ -387,13 +391,20 @@ class World:
 
     def _reachable(self, x: float, y: float) -> frozenset[str]:
         """The walls and obstacles the robot can reach in a control step from its base at
-        (x, y)."""
-        reach = ROBOT_REACH + STEP_TRAVEL
-        return frozenset(
+        (x, y), and perhaps some more: those within reach of where it was when they were last
+        listed, with the distance it has moved since as a margin (a wall listed that it cannot
+        reach only costs its narrow-phase tests)."""
+        cx, cy, near = self._near
+        if math.hypot(x - cx, y - cy) <= _REACH_MARGIN:
+            return near
+        reach = ROBOT_REACH + STEP_TRAVEL + _REACH_MARGIN
+        near = frozenset(
             name
             for name, x0, y0, x1, y1 in self._statics
             if math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) <= reach
         )
+        self._near = (x, y, near)
+        return near
 
     def _lean_world(self, near: frozenset[str]) -> tuple[mujoco.MjModel, mujoco.MjData]:
         """This world's lean scene with the walls and obstacles `near` (built on first use),
@@ -404,10 +415,12 @@ class World:
             _copy_derived(model, self.model)
             names = [self.model.geom(int(g)).name for g in self._shape_geoms]
             ids = np.array([model.geom(name).id for name in names], dtype=int)
-            lean = self._lean[near] = (model, mujoco.MjData(model), ids)
-        model, data, ids = lean
-        for name in _SHAPE_FIELDS:
-            getattr(model, name)[ids] = getattr(self.model, name)[self._shape_geoms]
+            lean = self._lean[near] = [model, mujoco.MjData(model), ids, -1]
+        model, data, ids, shapes = lean
+        if shapes != self._shapes:
+            for name in _SHAPE_FIELDS:
+                getattr(model, name)[ids] = getattr(self.model, name)[self._shape_geoms]
+            lean[3] = self._shapes
         return model, data
 
     def _robot_alone(self, near: frozenset[str]) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -778,6 +791,7 @@ class World:
             half + PED_TORSO_RADIUS,
         )
         m.geom_pos[self._ped_head[k], 2] = zh
+        self._shapes += 1
         self._ped_height[k] = float(height_m)
         self._ped_active[k] = True
 
