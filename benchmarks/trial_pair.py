@@ -7,9 +7,10 @@ in turn, the order swapped every trial, so both see the same load.
     python benchmarks/trial_pair.py BEFORE_TREE AFTER_TREE [--trials 12] [--scenario PATH]
 
 Trials 0..k-1 of every condition of the scenario (default the field experiment; the human
-givers' trials with `--scenario scenarios/giver_study.toml`) (after one to warm the caches) on one world per worker. Per
-checkout: the trials' CPU seconds, those of their physics (mj_step calls and the rollout
-calls that run some control steps' physics steps in one go) and the rest; then the line
+givers' trials with `--scenario scenarios/giver_study.toml`), after one to warm the caches, on
+one world per worker. Per checkout: the trials' CPU seconds, those of their physics (mj_step
+calls and the rollout calls that run some control steps' physics steps in one go) and the
+rest; then the line
 `pair: rest X.XXX, total Y.YYY (after over before)`."""
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ def main() -> None:
             worker.wait()
     for tree, (cpu, physics) in zip(trees, totals, strict=True):
         print(
-            f"{tree}: {len(conditions) * args.trials} trials, {cpu:.2f} CPU s = physics {physics:.2f} + rest "
-            f"{cpu - physics:.2f}; {cpu / physics:.2f}x own physics"
+            f"{tree}: {len(conditions) * args.trials} trials, {cpu:.2f} CPU s = physics "
+            f"{physics:.2f} + rest {cpu - physics:.2f}; {cpu / physics:.2f}x own physics"
         )
     (cpu0, phys0), (cpu1, phys1) = totals
     rest, total = (cpu1 - phys1) / (cpu0 - phys0), cpu1 / cpu0
