@@ -317,7 +317,9 @@ def _last_time_on_floor(positions: np.ndarray, velocities: np.ndarray, geometry:
         return 0.0
     half = np.array([geometry.length / 2, geometry.width / 2])
     v = np.asarray(velocities, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # A walker far off the floor and barely moving leaves it at an infinite time: inf is the
+    # answer, not an error.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         bound = np.where(v >= 0.0, half, -half)
         t_axis = np.where(np.abs(v) > _EPS, (bound - positions) / v, np.inf)
     t_exit = np.maximum(t_axis.min(axis=1), 0.0)
