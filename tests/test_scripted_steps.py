@@ -7,10 +7,13 @@ to the per-step path (as when a hand comes near the flyer) is the trial with no 
 
 from __future__ import annotations
 
+from unittest.mock import patch
+
 import mujoco
 import numpy as np
 import pytest
 from _mjdata import mjdata
+from _spy import spied
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -150,24 +153,13 @@ def test_scripted_steps_on_the_lean_scene_are_the_worlds(seed: int, corner: bool
         world.set_pedestrians(slots, first, np.zeros(4), np.c_[first, np.full(4, 0.8)])
         world.forward()
     start = world.integration_state()
-    lean = World._scripted_lean
-    ran: list[bool] = []
-
-    def spy(self: World, *args: object) -> object:
-        out = lean(self, *args)  # type: ignore[arg-type]
-        ran.append(out is not False)
-        return out
-
-    World._scripted_lean = spy  # type: ignore[method-assign]
-    try:
+    with spied(World, "_scripted_lean") as lean:
         lean_sites = world.advance_scripted(acts.plan_ids, plan, ids, points, quat, True)
-        lean_data = mjdata(world)
-        world.set_integration_state(start)
-        World._scripted_lean = lambda self, *args: False  # type: ignore[method-assign]
+    lean_data = mjdata(world)
+    world.set_integration_state(start)
+    with patch.object(World, "_scripted_lean", lambda self, *args: False):
         sites = world.advance_scripted(acts.plan_ids, plan, ids, points, quat, True)
-    finally:
-        World._scripted_lean = lean  # type: ignore[method-assign]
-    assert ran == [True]
+    assert [out is not False for out in lean] == [True]
     for name, value in mjdata(world).items():
         np.testing.assert_array_equal(lean_data[name], value, err_msg=name)
     np.testing.assert_array_equal(lean_sites, sites)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _mjdata import mjdata
+from _spy import spied
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -86,19 +87,11 @@ def test_remembered_step_is_the_step(seed: int, later: float) -> None:
     _same(_mjdata(world), stepped_later)
 
 
-def test_a_step_run_on_the_robot_alone_is_the_step(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_step_run_on_the_robot_alone_is_the_step() -> None:
     """A step the memo does not hold runs all but its last physics step on the robot alone
     (the scene without pedestrian bodies), and ends as stepping this world ends; after an edit
     of the model announced by `memo.clear()`, it runs here (the robot alone is the model as
     built), and ends as stepping the edited model ends."""
-    used: list[bool] = []
-    alone = World._advance_robot_alone
-
-    def spy(self: World, *args: object) -> bool:
-        used.append(alone(self, *args))  # type: ignore[arg-type]
-        return used[-1]
-
-    monkeypatch.setattr(World, "_advance_robot_alone", spy)
     for edited in (False, True):
         world, ids, plan, starts = _plan(17)
         if edited:
@@ -110,8 +103,8 @@ def test_a_step_run_on_the_robot_alone_is_the_step(monkeypatch: pytest.MonkeyPat
         stepped = _mjdata(world)
         world.memo.enabled = True
         world.set_integration_state(saved)
-        used.clear()
-        assert not world.advance_alone(ids, plan, starts)
+        with spied(World, "_advance_robot_alone") as used:
+            assert not world.advance_alone(ids, plan, starts)
         assert used == [not edited]
         _same(_mjdata(world), stepped)
         if edited:
@@ -288,15 +281,7 @@ def test_a_step_beside_a_wall_on_the_robot_alone_is_the_step(seed: int, spot: st
     world.reset((x, y, float(rng.uniform(-np.pi, np.pi))))  # trusts the model again
     world.forward()
     acts = Actuators(world)
-    alone = World._advance_robot_alone
-    used: list[bool] = []
-
-    def spy(self: World, *args: object) -> bool:
-        used.append(alone(self, *args))  # type: ignore[arg-type]
-        return used[-1]
-
-    World._advance_robot_alone = spy  # type: ignore[method-assign]
-    try:
+    with spied(World, "_advance_robot_alone") as used:
         for _ in range(4):  # control steps from rest, toward a wall or along it
             acts.base.command(float(rng.uniform(-0.7, 0.7)), float(rng.uniform(-0.8, 0.8)))
             acts.arm_target = acts.arm_target + rng.uniform(-0.5, 0.5, size=4)
@@ -309,6 +294,4 @@ def test_a_step_beside_a_wall_on_the_robot_alone_is_the_step(seed: int, spot: st
             world.set_integration_state(saved)
             assert not world.advance_alone(acts.plan_ids, plan, starts)  # not held: run
             _same(_mjdata(world), stepped)
-    finally:
-        World._advance_robot_alone = alone  # type: ignore[method-assign]
     assert used == [True] * 4

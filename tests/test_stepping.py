@@ -13,6 +13,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from _spy import spied
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -193,15 +194,8 @@ def test_a_trial_with_every_shortcut_is_the_trial_with_none(
     the steps that the shortcuts run person by person, the handover in a control step whose
     physics ran in one call while the hands followed the flyer site step by step."""
     loaded = scenario.load()
-    reaching: list[tuple[bool, object]] = []
-    run_reaching = Stepper._run_reaching
-
-    def spy(self: Stepper, *args: object) -> tuple[bool, object]:
-        reaching.append(run_reaching(self, *args))  # type: ignore[arg-type]
-        return reaching[-1]
-
-    monkeypatch.setattr(Stepper, "_run_reaching", spy)
-    fast, fast_arrays = run_trial(loaded.scenario, condition, trial, 11)
+    with spied(Stepper, "_run_reaching") as reaching:
+        fast, fast_arrays = run_trial(loaded.scenario, condition, trial, 11)
     monkeypatch.setattr(Stepper, "shortcuts", False)
     slow, slow_arrays = run_trial(loaded.scenario, condition, trial, 11)
     fast.pop("timing")
@@ -228,15 +222,8 @@ def test_a_giver_trial_with_far_hands_run_alone_is_the_trial_with_no_shortcut(
     alone while the hands move on step by step (Stepper._hands_far). The human giver's trial
     is, bit for bit, the one with everyone moved and watched at every physics step."""
     loaded = scenario.load("giver_study")
-    far: list[bool] = []
-    hands_far = Stepper._hands_far
-
-    def spy(self: Stepper, *args: object) -> bool:
-        far.append(hands_far(self, *args))  # type: ignore[arg-type]
-        return far[-1]
-
-    monkeypatch.setattr(Stepper, "_hands_far", spy)
-    fast, fast_arrays = run_trial(loaded.scenario, "extend_arm_first_and_wait", 0, 3)
+    with spied(Stepper, "_hands_far") as far:
+        fast, fast_arrays = run_trial(loaded.scenario, "extend_arm_first_and_wait", 0, 3)
     assert fast["received"] and sum(far) > 0
     monkeypatch.setattr(Stepper, "shortcuts", False)
     slow, slow_arrays = run_trial(loaded.scenario, "extend_arm_first_and_wait", 0, 3)

@@ -78,11 +78,22 @@ _SHAPE_FIELDS = ("geom_size", "geom_pos", "geom_rbound", "geom_aabb")
 ROBOT_REACH = 1.0  # m
 STEP_TRAVEL = 0.5  # m
 _REACH_MARGIN = 0.5  # m: how far the robot moves before the walls within reach are listed again
-# What the robot alone holds as the full model does, though its compiler derives it from geoms
-# it leaves out: a rotational dof's length scale (read by MuJoCo's sleeping of trees) and the
-# model's mean sizes.
-_ALONE_COPIED = ("dof_length",)
-_STAT_COPIED = ("meaninertia", "meanmass", "meansize", "extent", "center")
+# What a lean model (the robot alone, the lean scene) holds as the full model does, though its
+# compiler derives it from geoms it leaves out: a rotational dof's length scale (read by
+# MuJoCo's sleeping of trees) and the model's mean sizes.
+_DERIVED_ARRAYS = ("dof_length",)
+_DERIVED_STATS = ("meaninertia", "meanmass", "meansize", "extent", "center")
+
+
+@dataclass
+class _LeanScene:
+    """A lean scene (scene.build_lean) and its pedestrians' geoms, by slot, with the count of
+    the world's shape writes it last took the shapes at."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    ped_geoms: np.ndarray
+    shapes: int = -1
 
 
 @dataclass(frozen=True)
@@ -194,16 +205,14 @@ class World:
         mocap_geom = m.body_mocapid[m.geom_bodyid] >= 0
         mocap_geom[self._ped_geoms] = False
         self._memo_sound = not (m.geom_contype[mocap_geom] | m.geom_conaffinity[mocap_geom]).any()
-        # The robot alone (the same scene without pedestrian bodies), for the physics steps of
-        # those control steps that no step before it (advance_alone): built on first use, and
-        # used only while the model is the one built here (its fingerprint, now).
-        # One per set of walls and obstacles within the robot's reach (usually none).
+        # The robot alone (the scene without pedestrian bodies, scene.build_robot_alone), for
+        # the physics steps of those control steps that no step before it (advance_alone); the
+        # lean scene (the whole pool, scene.build_lean) for advance_scripted's. Each without
+        # what the robot cannot reach: one per set of walls and obstacles within its reach
+        # (usually none), built on first use, and used only while the model is the one built
+        # here (its fingerprint, now).
         self._alone: dict[frozenset[str], tuple[mujoco.MjModel, mujoco.MjData]] = {}
-        # The same for advance_scripted's steps: the whole pool, without what the robot cannot
-        # reach or what feeds nothing back (scene.build_lean); with each its pedestrians'
-        # geoms, by slot, whose shapes it takes from this model before it steps.
-        self._lean: dict[frozenset[str], list] = {}
-        self._shape_geoms = np.concatenate([self._ped_torso, self._ped_head])
+        self._lean: dict[frozenset[str], _LeanScene] = {}
         self._shapes = 0  # counts the writes of pedestrians' shapes (activate_pedestrian, restore)
         self._near: tuple[float, float, frozenset[str]] = (math.inf, math.inf, frozenset())
         self._lean_state = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
@@ -413,15 +422,15 @@ class World:
         if lean is None:
             model = build_lean(self.geometry, self.n_pedestrians, self.scene_path, near)
             _copy_derived(model, self.model)
-            names = [self.model.geom(int(g)).name for g in self._shape_geoms]
+            names = [self.model.geom(int(g)).name for g in self._ped_geoms]
             ids = np.array([model.geom(name).id for name in names], dtype=int)
-            lean = self._lean[near] = [model, mujoco.MjData(model), ids, -1]
-        model, data, ids, shapes = lean
-        if shapes != self._shapes:
+            lean = self._lean[near] = _LeanScene(model, mujoco.MjData(model), ids)
+        if lean.shapes != self._shapes:
             for name in _SHAPE_FIELDS:
-                getattr(model, name)[ids] = getattr(self.model, name)[self._shape_geoms]
-            lean[3] = self._shapes
-        return model, data
+                shapes = getattr(self.model, name)[self._ped_geoms]
+                getattr(lean.model, name)[lean.ped_geoms] = shapes
+            lean.shapes = self._shapes
+        return lean.model, lean.data
 
     def _robot_alone(self, near: frozenset[str]) -> tuple[mujoco.MjModel, mujoco.MjData]:
         """The robot alone with the walls and obstacles `near` (built on first use)."""
@@ -478,10 +487,9 @@ class World:
         rows[1:, quat0 : quat0 + 4 * nm].reshape(n - 1, nm, 4)[:, mocap_ids] = quat
         state0 = self._state0
         mujoco.mj_getState(m, d, state0[0], _FULLPHYSICS)
-        if n >= 2 and self.memo.fingerprint == self._built_as:
-            sites = self._scripted_lean(control, state0, flyer_sites)
-            if sites is not False:
-                return sites
+        sites = self._scripted_lean(control, state0, flyer_sites)
+        if sites is not False:
+            return sites
         sensors = np.empty((1, n, m.nsensordata)) if flyer_sites else None
         # The rollout restarts the warning counts from zero: add back those already accepted.
         seen = self._warn_count.copy()
@@ -509,9 +517,12 @@ class World:
         """`advance_scripted`'s steps but the last on the lean scene (`_lean_world`), whose
         state then goes into this world for the last: the same floats, since the geoms the
         lean scene leaves out make no contact and feed nothing back, and the last step here
-        computes every derived quantity. False, with nothing changed, if a lean step warned
-        (this world then runs them, and warns where it would have)."""
+        computes every derived quantity. False, with nothing changed, where it cannot be used
+        (fewer than two steps, a model edited since it was built) or a lean step warned (this
+        world then runs them, and warns where it would have)."""
         m, d, n = self.model, self.data, control.shape[1]
+        if n < 2 or self.memo.fingerprint != self._built_as:
+            return False
         x, y, _ = self._robot_xy_yaw()
         lm, ld = self._lean_world(self._reachable(x, y))
         sensors = np.empty((1, n - 1, lm.nsensordata)) if flyer_sites else None
@@ -907,7 +918,7 @@ def _static_boxes(m: mujoco.MjModel) -> list[tuple[str, float, float, float, flo
 
 def _copy_derived(lean: mujoco.MjModel, full: mujoco.MjModel) -> None:
     """What a lean model's compiler derives from geoms it left out, as the full model has it."""
-    for name in _ALONE_COPIED:
+    for name in _DERIVED_ARRAYS:
         getattr(lean, name)[:] = getattr(full, name)
-    for name in _STAT_COPIED:
+    for name in _DERIVED_STATS:
         setattr(lean.stat, name, getattr(full.stat, name))

@@ -133,8 +133,9 @@ def calibrate(
     study.set_user_attr("design", design)
 
     # One set of worker processes for every evaluation: each evaluation's batch would
-    # otherwise fork its workers and build their worlds anew (WorkerPool).
-    pool = WorkerPool(workers) if backend == "process" else None
+    # otherwise fork its workers and build their worlds anew (WorkerPool; the process
+    # backend's, unused by the others).
+    pool = WorkerPool(workers)
 
     def objective(trial: optuna.Trial) -> float:
         values = {name: trial.suggest_float(name, *PRIORS[name]) for name in names}
@@ -153,7 +154,7 @@ def calibrate(
     def stage(name: str) -> list[Any]:
         return [t for t in _completed(study) if t.user_attrs.get("stage", "design") == name]
 
-    try:
+    with pool:
         done = len(stage("design"))
         if done < evaluations:
             study.optimize(objective, n_trials=evaluations - done)
@@ -169,9 +170,6 @@ def calibrate(
                 point = {n: float(np.clip(v, *PRIORS[n])) for n, v in zip(names, row, strict=True)}
                 study.enqueue_trial(point, user_attrs={"stage": "refine"})
             study.optimize(objective, n_trials=todo)
-    finally:
-        if pool is not None:
-            pool.close()
     return write_results(study, loaded, trials_per_strategy, seed, out, refine)
 
 

@@ -198,12 +198,6 @@ def _run(task: Task, attempt: int) -> tuple[Task, dict[str, Any], dict[str, np.n
     return task, record, arrays
 
 
-def _reinit_pool_worker(
-    scenario: Scenario, master_seed: int, params: PedestrianParams | None
-) -> None:
-    _reinit_worker(scenario, master_seed, params)
-
-
 def _init_pool_worker(
     scenario: Scenario, master_seed: int, params: PedestrianParams | None
 ) -> None:
@@ -258,7 +252,7 @@ class Worker:
         where the scenario builds the same ones); a worker restarted later starts with them."""
         self.init = init
         try:
-            self.pool.submit(_reinit_pool_worker, *init).result()
+            self.pool.submit(_reinit_worker, *init).result()
         except self.died:
             self.restart()
 
