@@ -89,3 +89,34 @@ def test_edges_lose_tracks_and_refound_people_get_new_ids():
     assert () in ids  # lost while at the edge
     assert tr.person_of(first[0]) == 9 and tr.person_of(last[0]) == 9
     assert tr.person_of(12345) is None
+
+
+def _frame_state(tracker: PeopleTracker, t: float) -> list:
+    return [
+        (k.track_id, k.position.tobytes(), k.velocity.tobytes(), k.height)
+        for k in tracker.frame(t).tracks
+    ]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_replaying_inputs_is_observing_them_one_by_one(seed: int) -> None:
+    """`replay` (a shared prefix's tracker inputs, consecutive samples of the same people in
+    one call) leaves the tracks and the random stream as one `observe` per input."""
+    rng = np.random.default_rng(seed)
+    geometry, cfg = Geometry(), TrackerConfig()
+    inputs, ids = [], np.array([3, 5, 8])
+    for k in range(240):
+        if k % 50 == 49:  # people leave and arrive now and then, or the floor empties
+            ids = np.sort(rng.choice(20, size=int(rng.integers(0, 5)), replace=False))
+        elif k % 30 == 29:  # as many people, but others
+            ids = np.sort(rng.choice(np.setdiff1d(np.arange(40), ids), len(ids), replace=False))
+        heights = 1.5 + 0.01 * ids.astype(float)
+        xy = rng.uniform([-6.5, -4.5], [6.5, 4.5], size=(len(ids), 2))
+        inputs.append((k / 30, ids, xy, heights))
+    one, many = (PeopleTracker(cfg, geometry, np.random.default_rng(seed)) for _ in range(2))
+    for t, i, xy, h in inputs:
+        one.observe(t, i, xy, h)
+    many.replay(inputs)
+    t_end = inputs[-1][0]
+    assert _frame_state(one, t_end) == _frame_state(many, t_end)
+    assert one.rng.random() == many.rng.random()

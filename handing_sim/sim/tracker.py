@@ -98,6 +98,21 @@ class PeopleTracker:
         """Feed the ground truth at `t`; detects only when a sample is due."""
         self.observe_many([t], person_ids, [xy], heights)
 
+    def replay(self, inputs: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        """`observe(t, ids, xy, heights)` for each of `inputs` in turn (a run's ground truth, as
+        `TrialSession` keeps it), consecutive samples of the same people in one `observe_many`
+        call."""
+        k, n = 0, len(inputs)
+        while k < n:
+            _, ids, _, heights = inputs[k]
+            key = (ids.tobytes(), heights.tobytes())
+            end = k + 1
+            while end < n and (inputs[end][1].tobytes(), inputs[end][3].tobytes()) == key:
+                end += 1
+            run = inputs[k:end]
+            self.observe_many([t for t, *_ in run], ids, [xy for _, _, xy, _ in run], heights)
+            k = end
+
     def observe_many(
         self,
         times: Sequence[float],

@@ -274,8 +274,7 @@ class TrialSession:
         self.stepper.restore(prefix.world)
         for name, value in self._copy_shared(prefix.state).items():
             setattr(self, name, value)
-        for ts, ids, xy, heights in prefix.tracker_inputs:
-            self.tracker.observe(ts, ids, xy, heights)
+        self.tracker.replay(prefix.tracker_inputs)
         self._resumed = True
 
     def _copy_shared(self, state: dict[str, Any]) -> dict[str, Any]:
