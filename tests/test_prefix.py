@@ -170,3 +170,31 @@ def test_envs_sharing_a_cache_give_the_episodes_of_envs_alone() -> None:
     shared = episodes(cache)
     assert cache.hits == 1
     assert shared == episodes(None)
+
+
+def test_the_tracker_stops_once_nothing_reads_it_and_the_trial_is_the_same(field, monkeypatch):
+    """After a HandingController has finished (the post-roll), the trial stops sampling its
+    tracker; the record and recording are those of a trial whose tracker samples to the end
+    (an `on_step` hook keeps it sampling)."""
+    from handing_sim.sim import trial as trial_module
+
+    sc, world = field
+    samples: list[int] = []
+    observe_many = trial_module.PeopleTracker.observe_many
+
+    def counted(self, times, *args):
+        samples.append(len(times))
+        return observe_many(self, times, *args)
+
+    monkeypatch.setattr(trial_module.PeopleTracker, "observe_many", counted)
+    stopped, stopped_arrays = run_trial(sc, "proposed", 2, 11, world=world)
+    n_stopped = sum(samples)
+    samples.clear()
+    sampling, sampling_arrays = run_trial(
+        sc, "proposed", 2, 11, world=world, on_step=lambda s: None
+    )
+    assert sum(samples) > n_stopped  # the post-roll's samples were skipped
+    assert stopped["t_end"] is not None and stopped["status"] == "ok"
+    assert _strip(stopped) == _strip(sampling)
+    for name in sampling_arrays:
+        assert stopped_arrays[name].tobytes() == sampling_arrays[name].tobytes(), name

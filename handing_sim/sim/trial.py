@@ -150,6 +150,9 @@ class TrialSession:
             scenario.tracker, scenario.hall, np.random.default_rng(tracker_ss)
         )
         self.rec = Recording()
+        # False once nothing will read the tracker again (ControllerTask.before_step): its
+        # samples then stop, which changes nothing else (its stream is its own).
+        self.tracking = True
         self.please: list[float] = []
         self.is_robot = giver_is_robot
         self.step_index = 0
@@ -348,6 +351,8 @@ class TrialSession:
 
     def _observe(self, times: tuple[float, ...], state: CrowdState) -> None:
         """The tracker's samples due at the physics steps' `times`, in one call."""
+        if not self.tracking:
+            return
         due = [times[k] for k in self.tracker.due_times(times)]
         if not due:
             return
@@ -500,7 +505,11 @@ class ControllerTask:
         if controller.finished and type(controller).step is HandingController.step:
             # A finished HandingController stands still whatever it is shown (the first rule
             # of its step, unless a variant overrides it): the robot's state and the tracker's
-            # frame are not built for it.
+            # frame are not built for it. Its target track stays the person it was (the
+            # tracker keeps every track's owner), so, unless a hook may look at the tracks,
+            # nothing reads the tracker again and its samples stop.
+            if self.on_step is None:
+                self.session.tracking = False
             return RobotCommand()
         return controller.step(self.session.robot_state(), episode.frame())
 
