@@ -10,7 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from handing_sim.core.frozen import quick_init
 
+
+@quick_init
 @dataclass(frozen=True)
 class Track:
     """One tracked person as the tracker estimates them at time `t`."""
@@ -23,6 +26,7 @@ class Track:
     age: float  # s, time since the track was created
 
 
+@quick_init
 @dataclass(frozen=True)
 class TrackFrame:
     """All live tracks at simulation time `t`, in ascending `track_id` order."""

@@ -26,6 +26,7 @@ from enum import Enum
 
 import numpy as np
 
+from handing_sim.core.frozen import quick_init
 from handing_sim.core.vecmath import norm
 from handing_sim.pedestrians.flows import Traits
 from handing_sim.pedestrians.log import Decision, DecisionEvent, PersonRecord, TakeMode
@@ -52,6 +53,7 @@ class Mode(Enum):
     TURN_BACK = "turn_back"  # turn back to the giver's flyer, stop, take
 
 
+@quick_init
 @dataclass(frozen=True)
 class Intent:
     """The mind's request to the body: a motion mode and its geometry."""

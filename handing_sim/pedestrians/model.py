@@ -18,6 +18,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from handing_sim.core.frozen import quick_init
 from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.flows import FlowConfig
 from handing_sim.pedestrians.log import PersonRecord
@@ -25,6 +26,7 @@ from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import GiverAppearance
 
 
+@quick_init
 @dataclass(frozen=True, eq=False)
 class CrowdState:
     """Everyone in the hall after one 10 Hz step at time `t` (hall frame, m, m/s, rad), one row

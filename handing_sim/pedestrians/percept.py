@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from handing_sim.core.frozen import quick_init
 from handing_sim.core.vecmath import norm
 from handing_sim.pedestrians.params import BodyParams, ObstructionParams, PerceptionParams
 
@@ -39,6 +40,7 @@ class _once:
         return value
 
 
+@quick_init
 @dataclass(frozen=True)
 class GiverAppearance:
     """What any person could see or hear of the giver at time `t` (hall frame, m, m/s)."""

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from handing_sim.core.frozen import quick_init
 
+
+@quick_init
 @dataclass(frozen=True)
 class RobotState:
     """The robot's own state as its localisation and joint encoders report it."""
@@ -24,6 +27,7 @@ class RobotState:
     holding_flyer: bool
 
 
+@quick_init
 @dataclass(frozen=True)
 class RobotCommand:
     """One 10 Hz control decision."""

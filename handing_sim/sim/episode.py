@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 from handing_sim.control.timeline import Timeline
 from handing_sim.core.errors import PhysicsError
+from handing_sim.core.frozen import quick_init
 from handing_sim.core.tracks import TrackFrame
 from handing_sim.robot.command import RobotCommand, RobotState
 
@@ -104,6 +105,7 @@ class Session(Protocol):
         ...
 
 
+@quick_init
 @dataclass(frozen=True)
 class StepOutcome:
     """What one 100 ms step brought, beside what the session records."""

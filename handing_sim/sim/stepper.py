@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from handing_sim.core.errors import AssetError
+from handing_sim.core.frozen import quick_init
 from handing_sim.pedestrians.behaviour import step_hand_floats
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.robot.actuators import Actuators
@@ -679,6 +680,7 @@ class PedestrianBodies:
 
 
 # ---------------------------------------------------------------------- the stepper
+@quick_init
 @dataclass(frozen=True)
 class StepOutcome:
     """What happened in one control step."""
