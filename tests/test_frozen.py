@@ -16,7 +16,7 @@ from handing_sim.core.frozen import quick_init
 from handing_sim.core.tracks import Track, TrackFrame
 from handing_sim.pedestrians.behaviour import Intent
 from handing_sim.pedestrians.model import CrowdState
-from handing_sim.pedestrians.percept import GiverAppearance
+from handing_sim.pedestrians.percept import GiverAppearance, Percept
 from handing_sim.robot.command import RobotCommand, RobotState
 from handing_sim.sim import episode, stepper
 
@@ -26,6 +26,7 @@ QUICK = (
     Intent,
     CrowdState,
     GiverAppearance,
+    Percept,
     RobotCommand,
     RobotState,
     episode.StepOutcome,
@@ -107,3 +108,11 @@ def test_quick_init_refuses_what_it_cannot_build() -> None:
         quick()  # a missing argument, as the dataclass's own __init__ refuses
     with pytest.raises(TypeError):
         quick(1, 2.0, [], True)  # f is keyword-only
+
+
+@given(st.lists(st.floats(allow_nan=False), min_size=23, max_size=23), st.floats())
+def test_a_percept_at_another_time_is_the_replaced_percept(values: list, t: float) -> None:
+    percept = Percept(*values)
+    moved, replaced = percept.at(t), dataclasses.replace(percept, t=t)
+    assert list(vars(moved).items()) == list(vars(replaced).items())
+    assert vars(percept)["t"] == values[0]  # the original is left as it was

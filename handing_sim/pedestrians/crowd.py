@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -842,7 +842,7 @@ class Crowd:
         for t, percept in zip(times.tolist(), percepts, strict=True):
             if p.mind.settled:  # as in `step`
                 break
-            p.mind.update(t, dt, None if percept is None else replace(percept, t=t))
+            p.mind.update(t, dt, None if percept is None else percept.at(t))
 
     def stop_arrivals(self) -> None:
         """No more arrivals (scripted scenes)."""

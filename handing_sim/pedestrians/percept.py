@@ -109,6 +109,7 @@ class Body:
         return math.sqrt(max(0.0, self.reach**2 - dz**2))
 
 
+@quick_init
 @dataclass(frozen=True)
 class Percept:
     """One pedestrian's perception of the giver at time `t` (only when in view and range).
@@ -147,6 +148,15 @@ class Percept:
         set at once in the fields' order."""
         percept = object.__new__(cls)
         percept.__dict__.update(zip(_PERCEPT_FIELDS, values, strict=True))
+        return percept
+
+    def at(self, t: float) -> Percept:
+        """This percept as of time `t`: `dataclasses.replace(self, t=t)` without its work per
+        field (a percept's __dict__ holds its fields and nothing else)."""
+        percept = object.__new__(Percept)
+        values = percept.__dict__
+        values.update(self.__dict__)
+        values["t"] = t
         return percept
 
 
