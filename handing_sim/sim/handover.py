@@ -81,7 +81,8 @@ class HandoverMonitor:
         """The dwell part of the rule at time `t` for `n` slots: `inside` (n,) says whose hands
         are within the radius (None: the flyer is not in the clip). Returns the slot that takes
         the flyer now, else None; the caller hands it over."""
-        if inside is None or not inside.any():  # the common case: nobody's hand at the flyer
+        # count_nonzero is any() without the reduction's overhead (this runs at every step).
+        if inside is None or not np.count_nonzero(inside):  # the common case: no hand at it
             self._since = None  # every dwell forgotten (the next hand inside starts afresh)
             return None
         if self._since is None or self._since.shape[0] != n:
@@ -92,7 +93,7 @@ class HandoverMonitor:
         dwell = t - self._since
         # A small tolerance absorbs float error in t accumulated over many 5 ms steps.
         ready = inside & (dwell >= self.dwell_s - 1e-9)
-        if not ready.any():
+        if not np.count_nonzero(ready):
             return None
         k = int(np.nanargmax(np.where(ready, dwell, -np.inf)))
         self._since[:] = np.nan

@@ -328,8 +328,9 @@ class World:
         last step runs, from the state it started from then. Returns whether it did."""
         m, d, n = self.model, self.data, len(plan)
         memo = self.memo
+        # count_nonzero: any() of a float array, without the reduction machinery (a third).
         if not (memo.enabled and self._memo_sound and n) or (
-            d.qfrc_applied.any() or d.xfrc_applied.any()
+            np.count_nonzero(d.qfrc_applied) or np.count_nonzero(d.xfrc_applied)
         ):
             self.advance_runs(ctrl_ids, plan, starts)
             return False
