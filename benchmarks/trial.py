@@ -25,7 +25,7 @@ import dataclasses
 import runpy
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from pathlib import Path
 from typing import Any
 
@@ -79,12 +79,13 @@ def bare_physics(seconds: float, loaded: scenario.LoadedScenario, repeats: int =
     return best
 
 
-class _Stopwatches:
-    """Wall time spent inside wrapped callables, split into the warm-up and the rest."""
+class Stopwatches:
+    """Wall time spent inside wrapped callables, split by `phase` (here: whether the warm-up is
+    running; benchmarks/trial_phases.py's phases of a trial)."""
 
     def __init__(self) -> None:
-        self.seconds: dict[tuple[str, bool], float] = {}
-        self.warming = False
+        self.seconds: dict[tuple[str, Hashable], float] = {}
+        self.phase: Hashable = False
 
     def wrap(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def timed(*args: Any, **kwargs: Any) -> Any:
@@ -92,13 +93,13 @@ class _Stopwatches:
             try:
                 return fn(*args, **kwargs)
             finally:
-                key = (name, self.warming)
+                key = (name, self.phase)
                 self.seconds[key] = self.seconds.get(key, 0.0) + time.perf_counter() - t0
 
         return timed
 
-    def get(self, name: str, warming: bool = False) -> float:
-        return self.seconds.get((name, warming), 0.0)
+    def get(self, name: str, phase: Hashable = False) -> float:
+        return self.seconds.get((name, phase), 0.0)
 
 
 # What the wall time after the warm-up is spent on, besides mj_step (names for the printout).
@@ -124,16 +125,16 @@ def main() -> None:
         )
     print(f"warm-up: {loaded.scenario.trial.warmup}")
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
-    watch = _Stopwatches()
+    watch = Stopwatches()
     originals = {name: getattr(owner, attr) for name, (owner, attr) in _PARTS.items()}
     warm_up = trial_module.TrialSession.warm_up
 
     def warming(session: trial_module.TrialSession) -> None:
-        watch.warming = True
+        watch.phase = True
         try:
             warm_up(session)
         finally:
-            watch.warming = False
+            watch.phase = False
 
     mujoco.mj_step = watch.wrap("mj_step", _MJ_STEP)
     mujoco.rollout.Rollout.rollout = watch.wrap("mj_step", _ROLLOUT)  # type: ignore[method-assign]

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import argparse
 import collections
-import time
-from collections.abc import Callable
+import runpy
+from pathlib import Path
 from typing import Any
 
 from handing_sim.pedestrians.crowd import Crowd
@@ -29,6 +29,8 @@ from handing_sim.sim.tracker import PeopleTracker
 from handing_sim.sim.world import World
 from handing_sim.studies.workers import FIRST_POOL
 
+Stopwatches = runpy.run_path(str(Path(__file__).with_name("trial.py")))["Stopwatches"]
+
 PARTS = (
     (Crowd, "step", "crowd"),
     (Stepper, "control_step", "stepper and MuJoCo"),
@@ -36,6 +38,7 @@ PARTS = (
     (PeopleTracker, "frame", "tracker"),
     (trial_module.ControllerTask, "before_step", "controller (with its frame)"),
 )
+PHASES = (("prefix", "trial"), ("waiting", "step"), ("interaction", "step"))
 
 
 def main() -> None:
@@ -46,52 +49,41 @@ def main() -> None:
     sc = scenario.load().scenario
     world = World(sc.hall, n_pedestrians=min(FIRST_POOL, sc.trial.pedestrian_slots))
     trial_module.run_trial(sc, sc.experiment.conditions[0], 0, args.seed, world=world)
-    spent: dict[tuple[str, str], float] = collections.defaultdict(float)
+    watch = Stopwatches()
     count: collections.Counter[str] = collections.Counter()
-    phase = ["prefix"]
-
-    def timed(f: Callable[..., Any], label: str) -> Callable[..., Any]:
-        def wrapper(*a: Any, **k: Any) -> Any:
-            t0 = time.perf_counter()
-            try:
-                return f(*a, **k)
-            finally:
-                spent[phase[0], label] += time.perf_counter() - t0
-
-        return wrapper
-
     for cls, name, label in PARTS:
-        setattr(cls, name, timed(getattr(cls, name), label))
-    step, start = episode.Episode.step, trial_module.TrialSession.start
+        setattr(cls, name, watch.wrap(label, getattr(cls, name)))
+    step = watch.wrap("all", episode.Episode.step)
+    start = watch.wrap("all", trial_module.TrialSession.start)
 
-    def timed_step(self: episode.Episode, *a: Any, **k: Any) -> Any:
+    def phased_step(self: episode.Episode, *a: Any, **k: Any) -> Any:
         controller = self.task.controller  # type: ignore[attr-defined]
         waiting = controller.target_track_id is None and not controller.finished
-        phase[0] = "waiting" if waiting else "interaction"
-        count[phase[0]] += 1
-        return timed(step, "all")(self, *a, **k)
+        watch.phase = "waiting" if waiting else "interaction"
+        count[watch.phase] += 1
+        return step(self, *a, **k)
 
-    def timed_start(self: trial_module.TrialSession, *a: Any, **k: Any) -> Any:
-        phase[0] = "prefix"
+    def phased_start(self: trial_module.TrialSession, *a: Any, **k: Any) -> Any:
+        watch.phase = "prefix"
         count["prefix"] += 1
-        return timed(start, "all")(self, *a, **k)
+        return start(self, *a, **k)
 
-    episode.Episode.step = timed_step  # type: ignore[method-assign]
-    trial_module.TrialSession.start = timed_start  # type: ignore[method-assign]
+    episode.Episode.step = phased_step  # type: ignore[method-assign]
+    trial_module.TrialSession.start = phased_start  # type: ignore[method-assign]
     for k in range(1, args.trials + 1):
         for condition in sc.experiment.conditions:
             trial_module.run_trial(sc, condition, k, args.seed, world=world)
-    total = sum(spent[p, "all"] for p in ("prefix", "waiting", "interaction"))
+    total = sum(watch.get("all", p) for p, _ in PHASES)
     print(f"{2 * args.trials} field trials (seed {args.seed}), {total:.2f} s in all")
-    for p, unit in (("prefix", "trial"), ("waiting", "step"), ("interaction", "step")):
-        all_ = spent[p, "all"]
+    for p, unit in PHASES:
+        all_ = watch.get("all", p)
         print(
             f"  {p}: {all_:.2f} s ({all_ / total:.0%}), {count[p]} {unit}s, "
             f"{all_ / max(count[p], 1) * 1e3:.2f} ms per {unit}"
         )
         for label in dict.fromkeys(label for _, _, label in PARTS):
-            if (p, label) in spent:
-                print(f"    {label:28s} {spent[p, label] / all_:4.0%}")
+            if (label, p) in watch.seconds:
+                print(f"    {label:28s} {watch.get(label, p) / all_:4.0%}")
 
 
 if __name__ == "__main__":
