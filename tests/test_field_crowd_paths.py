@@ -90,8 +90,12 @@ def test_a_state_makes_every_array_read_only() -> None:
         st.sampled_from([1.0, -1.0, 0.0, -0.0]),
     )
 )
-def test_a_behaviour_step_of_its_values_is_the_constructors(values: tuple) -> None:
-    fast, built = BehaviourStep.of(values), BehaviourStep(*values)
+def test_a_behaviour_step_is_the_one_dataclasses_builds(values: tuple) -> None:
+    # BehaviourStep's constructor is core.frozen.quick_init's (one __dict__ update); `built` is
+    # the one dataclasses wrote for it.
+    fast = BehaviourStep(*values)
+    built = object.__new__(BehaviourStep)
+    BehaviourStep.__init__.__wrapped__(built, *values)  # type: ignore[misc]
     assert type(fast) is BehaviourStep and fast == built
     assert repr(fast) == repr(built) and vars(fast) == vars(built)
     signs = [

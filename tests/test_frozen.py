@@ -15,12 +15,14 @@ from hypothesis import strategies as st
 from handing_sim.core.frozen import quick_init
 from handing_sim.core.tracks import Track, TrackFrame
 from handing_sim.pedestrians.behaviour import Intent
+from handing_sim.pedestrians.log import BehaviourStep
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.pedestrians.percept import GiverAppearance, Percept
 from handing_sim.robot.command import RobotCommand, RobotState
 from handing_sim.sim import episode, stepper
 
 QUICK = (
+    BehaviourStep,
     Track,
     TrackFrame,
     Intent,
@@ -34,27 +36,10 @@ QUICK = (
 )
 
 
-def _twin(cls: type) -> Any:
-    """`cls` as dataclasses alone builds it: its fields, defaults, factories, __post_init__."""
-    ns: dict[str, Any] = {"__annotations__": {f.name: f.type for f in dataclasses.fields(cls)}}
-    for f in dataclasses.fields(cls):
-        ns[f.name] = dataclasses.field(
-            default=f.default,
-            default_factory=f.default_factory,
-            init=f.init,
-            repr=f.repr,
-            compare=f.compare,
-            kw_only=f.kw_only,
-        )
-    if hasattr(cls, "__post_init__"):
-        ns["__post_init__"] = cls.__post_init__
-    eq = cls.__dataclass_params__.eq  # type: ignore[attr-defined]
-    return dataclasses.dataclass(frozen=True, eq=eq)(type(cls.__name__, (), ns))
-
-
 @pytest.mark.parametrize("cls", QUICK, ids=lambda c: c.__qualname__)
 def test_the_project_classes_keep_their_signatures(cls: type) -> None:
-    assert inspect.signature(cls.__init__) == inspect.signature(_twin(cls).__init__)
+    quick, own = cls.__init__, cls.__init__.__wrapped__  # type: ignore[misc]
+    assert inspect.signature(quick, follow_wrapped=False) == inspect.signature(own)
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(object.__new__(cls), dataclasses.fields(cls)[0].name, 1)
 

@@ -189,12 +189,21 @@ def test_seen_standing_is_the_all_pairs_matrix_on_the_standing_columns(
     assert not full[:, speed >= params.standing_speed.value].any()
 
 
+def _built_by_dataclasses(cls: type, *args: object) -> object:
+    """An instance of `cls` built by the `__init__` dataclasses wrote for it (quick_init keeps
+    it as `__wrapped__`)."""
+    obj = object.__new__(cls)
+    cls.__init__.__wrapped__(obj, *args)  # type: ignore[misc]
+    return obj
+
+
 @settings(max_examples=50, deadline=None)
 @given(values=st.tuples(*[st.floats(allow_nan=False)] * 23))
-def test_percept_of_is_the_dataclass_constructor(values: tuple) -> None:
-    """`Percept.of`, perceive_all's constructor without the frozen per-field calls, builds the
-    same percept: equal, the same attributes in the same order, still frozen."""
-    fast, plain = Percept.of(values), Percept(*values)
+def test_a_percept_is_the_one_dataclasses_builds(values: tuple) -> None:
+    """Percept's constructor (core.frozen.quick_init, without the frozen per-field calls)
+    builds the percept dataclasses' own would: equal, the same attributes in the same order,
+    still frozen."""
+    fast, plain = Percept(*values), _built_by_dataclasses(Percept, *values)
     assert fast == plain and hash(fast) == hash(plain)
     assert list(vars(fast).items()) == list(vars(plain).items())
     assert replace(fast, t=1.0) == replace(plain, t=1.0)

@@ -59,5 +59,6 @@ def quick_init(cls: C) -> C:
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__doc__ = cls.__init__.__doc__
     init.__annotations__ = dict(cls.__init__.__annotations__)
+    init.__wrapped__ = cls.__init__  # dataclasses' own, for the tests that compare the two
     cls.__init__ = init  # type: ignore[misc]
     return cls

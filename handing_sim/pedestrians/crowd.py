@@ -593,17 +593,15 @@ class Crowd:
                 rows = (np.hypot(vel[:, 0], vel[:, 1]).tolist(), xy.tolist(), prior.tolist())
             speeds, where, before = rows
             p.mind.record.behaviour_trace.append(
-                BehaviourStep.of(
-                    (
-                        t,
-                        mode.value,
-                        following,
-                        speeds[k],
-                        *where[k],
-                        *before[k],
-                        # side +1: the giver passes on my left, so away from it is to my right.
-                        -side,
-                    )
+                BehaviourStep(
+                    t,
+                    mode.value,
+                    following,
+                    speeds[k],
+                    *where[k],
+                    *before[k],
+                    # side +1: the giver passes on my left, so away from it is to my right.
+                    -side,
                 )
             )
 

@@ -4,8 +4,10 @@ reaction coder's agreement; never shown to controllers or to the coder."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from enum import Enum
+
+from handing_sim.core.frozen import quick_init
 
 
 class Decision(Enum):
@@ -50,6 +52,7 @@ class ContactEvent:
     robot_speed: float  # m/s, forward speed of the robot at the contact
 
 
+@quick_init
 @dataclass(frozen=True)
 class BehaviourStep:
     """One 10 Hz step of a person acting on a decision (ground truth)."""
@@ -66,18 +69,6 @@ class BehaviourStep:
     prior_vx: float
     prior_vy: float
     away_left: float
-
-    @classmethod
-    def of(cls, values: tuple) -> BehaviourStep:
-        """`BehaviourStep(*values)` without the frozen dataclass's one `object.__setattr__`
-        call per field (logged for everyone acting on a decision at every 10 Hz step): the same
-        attributes, set at once in the fields' order."""
-        step = object.__new__(cls)
-        step.__dict__.update(zip(_BEHAVIOUR_STEP_FIELDS, values, strict=True))
-        return step
-
-
-_BEHAVIOUR_STEP_FIELDS = tuple(f.name for f in fields(BehaviourStep))
 
 
 @dataclass

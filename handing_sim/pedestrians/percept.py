@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -141,15 +141,6 @@ class Percept:
     giver_radius_m: float
     giver_is_robot: bool
 
-    @classmethod
-    def of(cls, values: tuple) -> Percept:
-        """`Percept(*values)` without the frozen dataclass's one `object.__setattr__` call per
-        field (23 of them, a third of `perceive_all`'s cost per person): the same attributes,
-        set at once in the fields' order."""
-        percept = object.__new__(cls)
-        percept.__dict__.update(zip(_PERCEPT_FIELDS, values, strict=True))
-        return percept
-
     def at(self, t: float) -> Percept:
         """This percept as of time `t`: `dataclasses.replace(self, t=t)` without its work per
         field (a percept's __dict__ holds its fields and nothing else)."""
@@ -158,9 +149,6 @@ class Percept:
         values.update(self.__dict__)
         values["t"] = t
         return percept
-
-
-_PERCEPT_FIELDS = tuple(f.name for f in fields(Percept))
 
 
 def heading_of(
@@ -384,5 +372,5 @@ def perceive_all(
         return out
     closest = np.hypot(*np.array(rel).T).tolist()
     for (k, before, after), c in zip(rows, closest, strict=True):
-        out[k] = Percept.of((t, *before, c, *after))
+        out[k] = Percept(t, *before, c, *after)
     return out
