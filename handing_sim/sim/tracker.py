@@ -19,7 +19,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import chain
+from itertools import chain, groupby
 
 import numpy as np
 
@@ -102,16 +102,10 @@ class PeopleTracker:
         """`observe(t, ids, xy, heights)` for each of `inputs` in turn (a run's ground truth, as
         `TrialSession` keeps it), consecutive samples of the same people in one `observe_many`
         call."""
-        k, n = 0, len(inputs)
-        while k < n:
-            _, ids, _, heights = inputs[k]
-            key = (ids.tobytes(), heights.tobytes())
-            end = k + 1
-            while end < n and (inputs[end][1].tobytes(), inputs[end][3].tobytes()) == key:
-                end += 1
-            run = inputs[k:end]
+        for _, group in groupby(inputs, key=_same_people):
+            run = list(group)
+            _, ids, _, heights = run[0]
             self.observe_many([t for t, *_ in run], ids, [xy for _, _, xy, _ in run], heights)
-            k = end
 
     def observe_many(
         self,
@@ -210,6 +204,12 @@ class PeopleTracker:
     def person_of(self, track_id: int) -> int | None:
         """Ground-truth person behind a track (for the trial and coder, never a controller)."""
         return self._owner.get(track_id)
+
+
+def _same_people(sample: tuple[float, np.ndarray, np.ndarray, np.ndarray]) -> tuple[bytes, bytes]:
+    """Who a kept sample is of: its ids and heights, by value."""
+    _, ids, _, heights = sample
+    return ids.tobytes(), heights.tobytes()
 
 
 def _track_id(track: _Track) -> int:
