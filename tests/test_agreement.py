@@ -152,19 +152,20 @@ def test_a_reach_that_overshot_and_turned_round_is_turning_back():
     assert ground_truth_reaction({0: rec}, 0, True, 5.0) is Reaction.KEPT_WALKING
 
 
-def test_counterfactual_without_robot_leaves_the_simulation_alone():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_counterfactual_without_robot_leaves_the_simulation_alone(compiled: bool) -> None:
     """ORCA without the robot differs from ORCA with it for a walker heading at it, and asking
-    for the counterfactual does not change the next real step."""
+    for the counterfactual does not change the next real step (with either ORCA)."""
     g = Geometry()
 
     def run(ask: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        loco = Locomotion(g, P.locomotion)
+        loco = Locomotion(g, P.locomotion, compiled)
         agent = loco.add(np.array([-3.0, 0.0]), 0.22, 1.8)
         agents = np.array([agent])
         xy, vel, pref = np.array([[-3.0, 0.0]]), np.array([[1.3, 0.0]]), np.array([[1.3, 0.0]])
         loco.set_robot(np.array([0.0, 0.05]), np.array([-0.4, 0.0]), 0.3)
         with_robot = loco.step(agents, xy, vel, pref)
-        alone = loco.without_robot(agents, xy, vel, pref) if ask else None
+        alone = loco.without_robot(agents, xy, vel, np.array([0])) if ask else None
         nxt = loco.step(agents, xy + with_robot * 0.1, with_robot, pref)
         return np.concatenate([with_robot, nxt]), alone
 

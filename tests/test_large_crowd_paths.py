@@ -128,28 +128,25 @@ def test_row_sums_are_numpys_sums_over_the_pairs_axis(seed: int, n: int) -> None
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 30))
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 30), compiled=st.booleans())
 def test_the_counterfactual_solve_finds_the_preferred_velocities_in_place(
-    seed: int, n: int
+    seed: int, n: int, compiled: bool
 ) -> None:
     """An ORCA step leaves the preferred velocities as written, so `without_robot`, which does
-    not write them again, answers what writing them again would (on a copy of the same sim)."""
+    not write them again, answers what writing them again would (on a copy of the same sim),
+    for any subset of the people, with either ORCA."""
     rng = np.random.default_rng(seed)
-    loco = Locomotion(Geometry(), PedestrianParams().locomotion)
+    loco = Locomotion(Geometry(), PedestrianParams().locomotion, compiled)
     xy = rng.uniform([-5.0, -3.0], [5.0, 3.0], (n, 2))
     agents = np.array([loco.add(p, 0.22, 1.8) for p in xy])
     vel, pref = rng.normal(0.0, 1.0, (n, 2)), rng.normal(0.0, 1.0, (n, 2))
     loco.set_robot(rng.uniform(-2.0, 2.0, 2), rng.normal(0.0, 0.5, 2), 0.3)
     loco.step(agents, xy, vel, pref)
-    for a, p in zip(agents.tolist(), pref.astype(np.float32).tolist(), strict=True):
-        q = loco._sim.get_agent_pref_velocity(a)
-        assert (q.x, q.y) == tuple(p)
+    which = np.flatnonzero(rng.random(n) < 0.6)
     written = copy.deepcopy(loco)
-    written._sim.set_agent_position(written._robot, (-1.0e5, -1.0e5))
-    written._sim.set_agent_velocity(written._robot, (0.0, 0.0))
-    written._sim.set_agent_pref_velocity(written._robot, (0.0, 0.0))
-    written._load(agents, xy, vel, pref)
-    assert _same_bytes(loco.without_robot(agents, xy, vel, pref), written._solve(agents))
+    away = np.array([-1.0e5, -1.0e5, 0.0, 0.0, -1.0])
+    expected = written._sim.solve(agents, xy, vel, pref, written._robot, away)[which]
+    assert _same_bytes(loco.without_robot(agents, xy, vel, which), expected)
 
 
 def _seen_standing_all_pairs(xy, speed, heading, fov_half_angle, params):  # type: ignore[no-untyped-def]

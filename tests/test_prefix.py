@@ -36,13 +36,14 @@ def _walk(crowd: Crowd, t0: float, steps: int) -> list[np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("seed", [3, 17])
-def test_a_copied_crowd_walks_on_like_the_original(seed: int) -> None:
-    """copy.deepcopy rebuilds pyrvo's simulator (which cannot be copied) agent by agent; the
-    copy and the original then walk the same, bit for bit, parked agents and all."""
-    crowd = Crowd(
-        Geometry(), FlowConfig(), PedestrianParams(), np.random.default_rng(seed), 30, "midday"
-    )
+@pytest.mark.parametrize(("seed", "capacity"), [(3, 30), (17, 30), (3, 70)])
+def test_a_copied_crowd_walks_on_like_the_original(seed: int, capacity: int) -> None:
+    """copy.deepcopy rebuilds pyrvo's simulator (which cannot be copied) agent by agent, or
+    copies the compiled ORCA's arrays (a crowd of capacity 70); the copy and the original then
+    walk the same, bit for bit, parked agents and all."""
+    rng = np.random.default_rng(seed)
+    crowd = Crowd(Geometry(), FlowConfig(), PedestrianParams(), rng, capacity, "midday")
+    assert crowd._loco.compiled is (capacity > 60)
     crowd.populate(0.0, 12)
     _walk(crowd, 0.0, 150)  # long enough for people to leave and their agents to be parked
     twin = copy.deepcopy(crowd)

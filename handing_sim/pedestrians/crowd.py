@@ -20,7 +20,7 @@ from handing_sim.pedestrians.anticipation import give_way
 from handing_sim.pedestrians.behaviour import Intent, Mind, Mode
 from handing_sim.pedestrians.flows import FlowConfig, GroupArrival, Traits, draw_group
 from handing_sim.pedestrians.hall_in_use import WalkedPast
-from handing_sim.pedestrians.locomotion import Locomotion
+from handing_sim.pedestrians.locomotion import COMPILED_ABOVE, Locomotion
 from handing_sim.pedestrians.log import BehaviourStep, PersonRecord
 from handing_sim.pedestrians.model import CrowdState
 from handing_sim.pedestrians.params import PedestrianParams
@@ -154,7 +154,7 @@ class Crowd:
         self.capacity = int(capacity)  # the most people in the hall at once
         self.dt = params.locomotion.time_step.value
         self._rate = flow.rate(time_slot)
-        self._loco = Locomotion(geometry, params.locomotion)
+        self._loco = Locomotion(geometry, params.locomotion, self.capacity > COMPILED_ABOVE)
         self._people: dict[int, _Person] = {}
         self._queue: deque[GroupArrival] = deque()
         self._next_arrival: float | None = None
@@ -540,9 +540,12 @@ class Crowd:
             for p in people:
                 p.deflection = 0.0
             return
-        alone = self._loco.without_robot(agents, xy, vel, pref)
         # Plain floats, person by person: the same operations as on their 2-vectors.
         speeds = np.hypot(pref[:, 0], pref[:, 1]).tolist()
+        # Only those near the robot and walking are logged, so only they are solved again.
+        wanted = [k for k, (c, v) in enumerate(zip(near, speeds, strict=True)) if c and v >= 0.3]
+        alone = np.zeros_like(new)
+        alone[wanted] = self._loco.without_robot(agents, xy, vel, np.array(wanted, dtype=int))
         rows = zip(
             people,
             near,

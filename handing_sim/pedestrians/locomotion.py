@@ -1,5 +1,5 @@
 """Collision-avoiding locomotion: ORCA (van den Berg, Guy, Lin & Manocha 2011, "Reciprocal
-n-body collision avoidance") through pyrvo, behind a small interface.
+n-body collision avoidance") as RVO2 computes it, behind a small interface.
 
 ORCA is anticipatory: each agent avoids velocities that would collide within `time_horizon`,
 given the others' current velocities, so a person swerves from a robot driving at them seconds
@@ -9,14 +9,15 @@ half the avoiding; the robot does none, so its radius is inflated while it close
 and not while it stands or moves away, so that a robot standing 0.7 m beside a path (radius sum
 0.3 + ~0.22 m) does not make people swerve.
 
-pyrvo computes in float32 and cannot remove agents: we keep positions in float64 ourselves,
-write them into pyrvo before every step, and park freed agents far away for reuse. Nor can it
-be copied; `copy.deepcopy` of a Locomotion rebuilds the simulator, agent by agent in the same
-order. RVO2 rebuilds its k-d trees and ORCA lines at every step but keeps the order of the
-tree's agent list, which decides between neighbours at exactly equal distances: a copy steps
-as the original only once the original is rebuilt the same way (`renew`). Neighbour
-search is RVO2's k-d tree, so the cost grows about linearly with the number of agents at a
-fixed density."""
+RVO2 computes in float32 and cannot remove agents: we keep positions in float64 ourselves,
+write them in before every step, and park freed agents far away for reuse. RVO2 rebuilds its
+k-d trees and ORCA lines at every step but keeps the order of the tree's agent list, which
+decides between neighbours at exactly equal distances; `copy.deepcopy` of a Locomotion holds
+the agents with that order forgotten (pyrvo's simulator can only be rebuilt, agent by agent),
+so a copy steps as the original only once the original has forgotten it too (`renew`).
+Neighbour search is RVO2's k-d tree, so the cost grows about linearly with the number of
+agents at a fixed density. Two implementations give the same floats: pyrvo (RVO2's C++) and
+`orca` (RVO2 transcribed and compiled with numba, over arrays); see `Locomotion`."""
 
 from __future__ import annotations
 
@@ -25,10 +26,10 @@ import math
 from typing import Any
 
 import numpy as np
-import pyrvo
 
 from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.params import LocomotionParams
+from handing_sim.pedestrians.rvo import PyrvoSimulator
 
 _PARK = 1.0e5  # m: parked agents sit this far away, spaced apart, out of everyone's reach
 # Up to this many people, `Locomotion.robot_radius_for` tests them in plain floats (a field
@@ -37,12 +38,21 @@ _PARK = 1.0e5  # m: parked agents sit this far away, spaced apart, out of everyo
 # differently by a few units of 1e-16 at most.
 _FEW = 16
 _MARGIN = 1e-9
+# A crowd that can hold more people than this steps with the compiled ORCA (`Locomotion`).
+COMPILED_ABOVE = 60
 
 
 class Locomotion:
-    """ORCA agents for people plus one robot agent, in float64 state owned by the caller."""
+    """ORCA agents for people plus one robot agent, in float64 state owned by the caller.
 
-    def __init__(self, geometry: Geometry, params: LocomotionParams) -> None:
+    `compiled` chooses the ORCA: `orca.Simulator` (numba) or pyrvo (`rvo.PyrvoSimulator`).
+    Both give the same velocities bit for bit; the compiled one costs less per step from a few
+    tens of people on, and about 0.75 s more per process (`rvo`'s docstring), so a crowd picks
+    it when it can hold more than COMPILED_ABOVE people."""
+
+    def __init__(
+        self, geometry: Geometry, params: LocomotionParams, compiled: bool = False
+    ) -> None:
         self.params = params
         self.dt = params.time_step.value
         self._obstacles: list[list[tuple[float, float]]] = [
@@ -55,9 +65,10 @@ class Locomotion:
             self._obstacles.append(
                 [(cx - hx, cy - hy), (cx + hx, cy - hy), (cx + hx, cy + hy), (cx - hx, cy + hy)]
             )
+        self.compiled = compiled
         self._sim = self._new_sim()
         self._robot = self._sim.add_agent((-_PARK, -_PARK))
-        self._sim.set_agent_max_speed(self._robot, 5.0)
+        self._sim.place(self._robot, (-_PARK, -_PARK), max_speed=5.0)
         self._free: list[int] = []
         self._parked = 0
         self.robot_xy = np.array([-_PARK, -_PARK])
@@ -66,7 +77,7 @@ class Locomotion:
 
     def _new_sim(self) -> Any:
         p = self.params
-        sim = pyrvo.RVOSimulator(
+        settings = (
             self.dt,
             p.neighbor_dist.value,
             int(p.max_neighbors.value),
@@ -75,10 +86,12 @@ class Locomotion:
             0.2,
             2.0,
         )
-        for vertices in self._obstacles:
-            sim.add_obstacle(vertices)
-        sim.process_obstacles()
-        return sim
+        if self.compiled:
+            # Imported here: numba's import is what a pyrvo crowd saves.
+            from handing_sim.pedestrians import orca
+
+            return orca.Simulator(*settings, orca.Obstacles(self._obstacles))
+        return PyrvoSimulator(*settings, self._obstacles)
 
     def __deepcopy__(self, memo: dict[int, Any]) -> Locomotion:
         clone = object.__new__(Locomotion)
@@ -86,55 +99,30 @@ class Locomotion:
         for name, value in vars(self).items():
             if name != "_sim":
                 setattr(clone, name, copy.deepcopy(value, memo))
-        clone._sim = self._rebuilt_sim()
+        clone._sim = self._sim.renewed_copy()
         return clone
 
     def renew(self) -> None:
-        """Rebuild the simulator from its agents in index order, as `copy.deepcopy` builds a
-        copy's. RVO2 keeps one thing besides its agents from step to step: the order of its k-d
-        tree's agent list, which each build reorders in place. Neighbours at exactly equal
-        distances (float32) are taken in that order, so a copy and its original can step apart
-        when such ties occur; after `renew` they step alike. A trial renews its crowd where
-        another condition may take a copy of it (TrialSession.start), so that a trial run from
-        a shared prefix and one run alone are the same."""
-        self._sim = self._rebuilt_sim()
-
-    def _rebuilt_sim(self) -> Any:
-        """A new simulator holding this one's agents, added in index order."""
-        old, sim = self._sim, self._new_sim()
-        for a in range(old.get_num_agents()):
-            pos = old.get_agent_position(a)
-            if sim.add_agent((pos.x, pos.y)) != a:  # RVO2 numbers agents in order of adding
-                raise RuntimeError("pyrvo renumbered agents while copying")
-            vel, pref = old.get_agent_velocity(a), old.get_agent_pref_velocity(a)
-            sim.set_agent_velocity(a, (vel.x, vel.y))
-            sim.set_agent_pref_velocity(a, (pref.x, pref.y))
-            sim.set_agent_radius(a, old.get_agent_radius(a))
-            sim.set_agent_max_speed(a, old.get_agent_max_speed(a))
-            sim.set_agent_neighbor_dist(a, old.get_agent_neighbor_dist(a))
-            sim.set_agent_max_neighbors(a, old.get_agent_max_neighbors(a))
-            sim.set_agent_time_horizon(a, old.get_agent_time_horizon(a))
-            sim.set_agent_time_horizon_obst(a, old.get_agent_time_horizon_obst(a))
-        return sim
+        """Forget the order of the ORCA k-d tree's agent list, as a copy (`copy.deepcopy`)
+        holds none. RVO2 keeps that order from step to step, each build reordering it in
+        place, and neighbours at exactly equal distances (float32) are taken in it, so a
+        copy and its original could step apart when such ties occur; after `renew` they
+        step alike. A trial renews its crowd where another condition may take a copy of it
+        (TrialSession.start), so that a trial run from a shared prefix and one run alone
+        are the same."""
+        self._sim.renew()
 
     def add(self, xy: np.ndarray, radius: float, max_speed: float) -> int:
         """An agent at `xy` (reusing a parked one when possible); returns its handle."""
-        agent = (
-            self._free.pop() if self._free else self._sim.add_agent((float(xy[0]), float(xy[1])))
-        )
-        self._sim.set_agent_position(agent, (float(xy[0]), float(xy[1])))
-        self._sim.set_agent_velocity(agent, (0.0, 0.0))
-        self._sim.set_agent_pref_velocity(agent, (0.0, 0.0))
-        self._sim.set_agent_radius(agent, float(radius))
-        self._sim.set_agent_max_speed(agent, float(max_speed))
+        at = (float(xy[0]), float(xy[1]))
+        agent = self._free.pop() if self._free else self._sim.add_agent(at)
+        self._sim.place(agent, at, float(radius), float(max_speed))
         return agent
 
     def remove(self, agent: int) -> None:
-        """Park `agent` far away for reuse (pyrvo cannot delete agents)."""
+        """Park `agent` far away for reuse (ORCA's agents are numbered and never deleted)."""
         self._parked += 1
-        self._sim.set_agent_position(agent, (_PARK + 10.0 * self._parked, _PARK))
-        self._sim.set_agent_velocity(agent, (0.0, 0.0))
-        self._sim.set_agent_pref_velocity(agent, (0.0, 0.0))
+        self._sim.place(agent, (_PARK + 10.0 * self._parked, _PARK))
         self._free.append(agent)
 
     def set_robot(self, xy: np.ndarray, vel: np.ndarray, radius: float) -> None:
@@ -190,59 +178,29 @@ class Locomotion:
             closing = closing or toward > threshold
         return closing
 
-    def _load(
-        self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray | None
-    ) -> None:
-        """Write the agents' positions, velocities and (unless None) preferred velocities into
-        pyrvo (which takes [x, y] lists as it takes tuples)."""
-        sim = self._sim
-        set_position, set_velocity = sim.set_agent_position, sim.set_agent_velocity
-        if pref is None:
-            for a, position, velocity in zip(
-                agents.tolist(), xy.tolist(), vel.tolist(), strict=True
-            ):
-                set_position(a, position)
-                set_velocity(a, velocity)
-            return
-        set_pref = sim.set_agent_pref_velocity
-        rows = zip(agents.tolist(), xy.tolist(), vel.tolist(), pref.tolist(), strict=True)
-        for a, position, velocity, preferred in rows:
-            set_position(a, position)
-            set_velocity(a, velocity)
-            set_pref(a, preferred)
-
-    def _solve(self, agents: np.ndarray) -> np.ndarray:
-        self._sim.do_step()
-        get = self._sim.get_agent_velocity
-        velocities = [get(a).to_tuple() for a in agents.tolist()]
-        return np.array(velocities, dtype=float).reshape(len(agents), 2)
-
     def step(
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray
     ) -> np.ndarray:
         """One ORCA step: new collision-free velocities (n, 2) for `agents` at `xy` moving at
         `vel` and preferring `pref`. Positions are not advanced here (the caller integrates)."""
-        sim = self._sim
-        position, velocity = self.robot_xy.tolist(), self.robot_vel.tolist()
-        sim.set_agent_position(self._robot, position)
-        sim.set_agent_velocity(self._robot, velocity)
-        sim.set_agent_pref_velocity(self._robot, velocity)
-        sim.set_agent_radius(self._robot, max(self.robot_radius_for(xy), 1e-3))
-        self._load(agents, xy, vel, pref)
-        return self._solve(agents)
+        (x, y), (vx, vy) = self.robot_xy.tolist(), self.robot_vel.tolist()
+        radius = max(self.robot_radius_for(xy), 1e-3)
+        robot = np.array([x, y, vx, vy, radius])
+        return self._sim.solve(agents, xy, vel, pref, self._robot, robot)
 
     def without_robot(
-        self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, pref: np.ndarray
+        self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, which: np.ndarray
     ) -> np.ndarray:
-        """The velocities the same step would give with the robot absent: the counterfactual
-        that attributes avoidance to the robot (ground truth only). Call right after `step`,
-        with its arguments; the next `step` overwrites every agent it moves, so the simulation
-        itself is unchanged. An ORCA step moves the agents and sets their velocities, never
-        their preferred velocities: those `step` wrote (`pref`) are still in place, so only
-        the positions and velocities are written again."""
-        sim = self._sim
-        sim.set_agent_position(self._robot, (-_PARK, -_PARK))
-        sim.set_agent_velocity(self._robot, (0.0, 0.0))
-        sim.set_agent_pref_velocity(self._robot, (0.0, 0.0))
-        self._load(agents, xy, vel, None)
-        return self._solve(agents)
+        """The velocities (len(which), 2) that the same step would give the agents
+        `agents[which]` with the robot absent: the counterfactual that attributes avoidance to
+        the robot (ground truth only). Call right after `step`, with its arguments; the next
+        `step` overwrites every agent it moves, so the simulation itself is unchanged. An ORCA
+        step moves the agents and sets their velocities, never their preferred velocities:
+        those `step` wrote are still in place, so only the positions and velocities are
+        written again. Only the agents asked for are solved, in a tree built as a whole step
+        builds it (which reorders the tree's agent list as RVO2's step would)."""
+        return self._sim.solve(agents, xy, vel, None, self._robot, _ROBOT_AWAY, which)
+
+
+# The robot out of everyone's reach, standing, its radius kept.
+_ROBOT_AWAY = np.array([-_PARK, -_PARK, 0.0, 0.0, -1.0])
