@@ -21,6 +21,7 @@ import pyrvo
 from handing_sim.core.geometry import Geometry, Opening
 from handing_sim.pedestrians.crowd import Crowd
 from handing_sim.pedestrians.flows import FlowConfig
+from handing_sim.pedestrians.locomotion import COMPILED_ABOVE, Locomotion
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import GiverAppearance
 
@@ -197,7 +198,8 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
             for name, value in runs.items():
                 best[name, n] = min(best.get((name, n), math.inf), value)
     print(
-        f"open area at {DENSITY} /m^2: ms per 0.1 s step, fastest of {RUNS} alternated runs"
+        f"open area at {DENSITY} /m^2: ms per 0.1 s step, fastest of {RUNS} alternated runs "
+        "(the crowd with the compiled ORCA)"
         + ("" if has_navground else " (navground not importable: not measured)")
     )
     print("  (per 100: ms per step per 100 people, the crowd's by its mean count; flat if linear)")
@@ -214,8 +216,27 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
         print(line)
 
 
+def _load_compiled_orca() -> None:
+    """Import numba and load the compiled ORCA's kernels before anything is timed (once per
+    process; a crowd that can hold more than COMPILED_ABOVE people steps with it), and say
+    what that costs."""
+    t0 = time.perf_counter()
+    loco = Locomotion(Geometry(), PedestrianParams().locomotion, compiled=True)
+    t1 = time.perf_counter()
+    agents = np.array([loco.add(np.zeros(2), 0.2, 1.5)])
+    loco.step(agents, np.zeros((1, 2)), np.zeros((1, 2)), np.ones((1, 2)))
+    loco.without_robot(agents, np.zeros((1, 2)), np.zeros((1, 2)), np.array([0]))
+    t2 = time.perf_counter()
+    print(
+        f"compiled ORCA: numba imported in {t1 - t0:.2f} s, its kernels loaded in {t2 - t1:.2f} s "
+        "(compiled on first use on a new machine: longer)"
+    )
+
+
 def main() -> None:
-    print("hall 12 x 8 m with a robot")
+    _load_compiled_orca()
+    few = COMPILED_ABOVE - 50  # the crowd holds n + 50
+    print(f"hall 12 x 8 m with a robot (pyrvo's ORCA up to {few} people, else compiled)")
     for n in (10, 30, 100):
         ms, mean_n = _bench(Geometry(), n, rate=n * 60 / 10.0)
         print(

@@ -19,7 +19,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from handing_sim.core.geometry import Geometry
-from handing_sim.pedestrians.anticipation import _give_way_arrays, _give_way_neighbours
+from handing_sim.pedestrians.anticipation import (
+    _give_way_arrays,
+    _give_way_compiled,
+    _give_way_neighbours,
+)
 from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import PedestrianParams
@@ -71,6 +75,23 @@ def test_give_way_neighbours_are_the_arrays(seed: int, n: int, spread: float, gr
     xy, vel, pref, heading, excluded = _crowd(seed, n, spread, grid)
     args = (xy, vel, pref, heading, excluded, FOV, PedestrianParams().anticipation)
     assert _same_bytes(_give_way_neighbours(*args), _give_way_arrays(*args))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 90),
+    spread=st.sampled_from([1.0, 4.0, 9.0, 20.0]),
+    grid=st.sampled_from([1.5, 2.0, 3.0, 6.0]),
+)
+def test_give_way_compiled_is_the_neighbours_pass(
+    seed: int, n: int, spread: float, grid: float
+) -> None:
+    """The compiled pass over the pairs (numba) gives `_give_way_neighbours`' floats, on the
+    same crowds as above: partners, people standing, pairs at the range and at distance 0."""
+    xy, vel, pref, heading, excluded = _crowd(seed, n, spread, grid)
+    args = (xy, vel, pref, heading, excluded, FOV, PedestrianParams().anticipation)
+    assert _same_bytes(_give_way_compiled(*args), _give_way_neighbours(*args))
 
 
 def test_a_pair_exactly_at_the_range_anticipates_and_one_a_hair_beyond_does_not() -> None:

@@ -72,13 +72,15 @@ def give_way(
     excluded: np.ndarray,
     fov_half_angle: float,
     params: AnticipationParams,
+    compiled: bool = False,
 ) -> np.ndarray:
     """The preferred velocities (n, 2) after anticipation. `xy`, `vel`: everyone's position and
     current velocity (what the others perceive); `pref`: each walker's own preferred velocity;
     `heading`: unit walking directions; `excluded`: (n, n) pairs that do not anticipate each
     other (a person and its walking partner). Below SMALL walkers, the pairs are walked in
     plain floats (`_give_way_pairs`), from LARGE on only the pairs within range are
-    (`_give_way_neighbours`): the same floats as the (n, n) arrays."""
+    (`_give_way_neighbours`, or with `compiled` the same pass compiled with numba,
+    `_give_way_compiled`): the same floats as the (n, n) arrays."""
     n = len(xy)
     if n < 2:
         return pref
@@ -86,6 +88,8 @@ def give_way(
         pass_over = _give_way_pairs
     elif n < LARGE:
         pass_over = _give_way_arrays
+    elif compiled:
+        pass_over = _give_way_compiled
     else:
         pass_over = _give_way_neighbours
     delta = pass_over(xy, vel, pref, heading, excluded, fov_half_angle, params)
@@ -226,6 +230,43 @@ def _give_way_neighbours(
     r = np.stack([rx[conflict], ry[conflict]], axis=1)
     roles = _roles(r, heading[i] + heading[j], params.role_margin.value)
     return row_sums(i, j, _corrections(r, mpd, tau, roles, heading[i], params), n)
+
+
+def _give_way_compiled(
+    xy: np.ndarray,
+    vel: np.ndarray,
+    pref: np.ndarray,
+    heading: np.ndarray,
+    excluded: np.ndarray,
+    fov_half_angle: float,
+    params: AnticipationParams,
+) -> np.ndarray | None:
+    """`_give_way_neighbours` with its pass over the pairs in one compiled call
+    (`anticipation_compiled.corrections`), so the same floats."""
+    from handing_sim.pedestrians.anticipation_compiled import corrections
+
+    walkers = np.flatnonzero(_walking(vel, pref, params))
+    if len(walkers) < 2:
+        return None
+    reach = params.range.value
+    i, j = pairs_within(xy[walkers], reach)
+    any_conflict, delta = corrections(
+        walkers[i],
+        walkers[j],
+        xy,
+        vel,
+        pref,
+        heading,
+        excluded,
+        reach,
+        float(np.cos(fov_half_angle)),
+        params.horizon.value,
+        params.mpd_threshold.value,
+        params.role_margin.value,
+        params.share_second.value,
+        params.min_time.value,
+    )
+    return delta if any_conflict else None
 
 
 def _give_way_pairs(

@@ -516,6 +516,7 @@ class Crowd:
             roster.partners,
             self.params.perception.fov_half_angle.value,
             self.params.anticipation,
+            self._loco.compiled,
         )
 
     def _log_deflection(
