@@ -1,0 +1,89 @@
+"""Two checkouts' crowd steps in lockstep, at 0.3 people per m^2 (`benchmarks/pedestrians.py`'s
+open area, walkers crossing to the far side and back, the robot standing in it): what
+`benchmarks/trial_pair.py` is for trials, for the pedestrian model alone. Each checkout runs in
+its own worker process (its own tree first on the path); the workers take the same crowd in
+turn, the order swapped every round, and the fastest of the rounds counts for each, so both
+see the same load. Each worker first steps a crowd untimed, so that imports and the compiled
+ORCA's kernels are loaded.
+
+    python benchmarks/crowd_pair.py BEFORE_TREE AFTER_TREE [--sizes 30,100,300] [--rounds 4]
+
+Per size: ms per 0.1 s step for each checkout, then the line
+`N people: after / before X.XXX`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+_WORKER = r"""
+import json, sys
+sys.path.insert(0, "benchmarks")
+import pedestrians
+
+pedestrians.STEPS = 60
+area = pedestrians._open_area(30)
+pedestrians._bench(area, 30, rate=30 * 60 / (area.length / 1.3))  # untimed: loads everything
+print("ready", flush=True)
+for line in sys.stdin:
+    n = int(line)
+    area = pedestrians._open_area(n)
+    ms, _ = pedestrians._bench(area, n, rate=n * 60 / (area.length / 1.3))
+    print(json.dumps(ms), flush=True)
+"""
+
+
+def _start(tree: Path) -> subprocess.Popen[str]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    worker = subprocess.Popen(
+        [sys.executable, "-c", _WORKER],
+        cwd=tree,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert worker.stdout is not None
+    if worker.stdout.readline().strip() != "ready":
+        raise RuntimeError(f"{tree}: the worker did not start")
+    return worker
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("before", type=Path)
+    parser.add_argument("after", type=Path)
+    parser.add_argument("--sizes", default="30,100,300")
+    parser.add_argument("--rounds", type=int, default=4)
+    args = parser.parse_args()
+    trees = [args.before.resolve(), args.after.resolve()]
+    sizes = [int(s) for s in args.sizes.split(",")]
+    workers = [_start(tree) for tree in trees]
+    best: dict[tuple[int, int], float] = {}
+    try:
+        for r in range(args.rounds):
+            for n in sizes:
+                for i in (0, 1) if r % 2 == 0 else (1, 0):
+                    worker = workers[i]
+                    assert worker.stdin is not None and worker.stdout is not None
+                    worker.stdin.write(f"{n}\n")
+                    worker.stdin.flush()
+                    ms = json.loads(worker.stdout.readline())
+                    best[i, n] = min(best.get((i, n), ms), ms)
+    finally:
+        for worker in workers:
+            if worker.stdin is not None:
+                worker.stdin.close()
+            worker.wait()
+    for n in sizes:
+        before, after = best[0, n], best[1, n]
+        print(f"{n} people: before {before:.2f}, after {after:.2f} ms per step")
+        print(f"{n} people: after / before {after / before:.3f}")
+
+
+if __name__ == "__main__":
+    main()
