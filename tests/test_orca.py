@@ -297,10 +297,23 @@ def test_an_obstacle_needs_two_vertices():
         orca.Obstacles([[(0.0, 0.0)]])
 
 
+def _giver(t: float, xy: np.ndarray, v: np.ndarray) -> object:
+    """A robot offering a flyer, facing along its velocity, looking ahead."""
+    from handing_sim.pedestrians.percept import GiverAppearance
+
+    ahead = np.array([np.sign(v[0]) or 1.0, 0.0, 0.0])
+    hand = np.array([xy[0] + 0.4 * ahead[0], xy[1] - 0.2, 1.0])
+    head = np.array([xy[0], xy[1], 1.1])
+    return GiverAppearance(
+        t, xy.copy(), v.copy(), 0.0, 0.3, head, ahead, hand, hand, True, 0.4, (), True
+    )
+
+
 def _crowd_walk(compiled: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list, list]:
-    """A busy hall's crowd for 40 s with a robot driving through it and back (so that people
-    avoid it and the counterfactual without it is solved), with a copy taken half way: every
-    step's people, positions and velocities, and everyone's deflection trace."""
+    """A busy hall's crowd for 40 s with a robot offering flyers driving through it and back
+    (so that people perceive it, avoid it and the counterfactual without it is solved, and
+    enough walk at once for the anticipation's pass over the pairs within range), with a copy
+    taken half way: every step's people, positions and velocities, and everyone's record."""
     from handing_sim.pedestrians import crowd as crowd_module
     from handing_sim.pedestrians.crowd import Crowd
     from handing_sim.pedestrians.flows import FlowConfig
@@ -308,31 +321,33 @@ def _crowd_walk(compiled: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list, 
     monkeypatch.setattr(crowd_module, "COMPILED_ABOVE", -1 if compiled else 10**6)
     crowd = Crowd(
         Geometry(),
-        FlowConfig(rate_midday=30.0),
+        FlowConfig(rate_midday=90.0),
         PedestrianParams(),
         np.random.default_rng(8),
-        40,
+        60,
         "midday",
     )
     assert crowd._loco.compiled is compiled
-    crowd.populate(0.0, 12)
+    crowd.populate(0.0, 30)
     steps = []
     for k in range(400):
         if k == 200:
             crowd = copy.deepcopy(crowd)
         x = -5.0 + 0.03 * (k % 200) if k < 200 else 1.0 - 0.03 * (k % 200)
-        vx = 0.3 if k < 200 else -0.3
-        crowd.step(0.1 * k, None, np.array([x, 0.4]), np.array([vx, 0.0]))
+        robot, v = np.array([x, 0.4]), np.array([0.3 if k < 200 else -0.3, 0.0])
+        crowd.step(0.1 * k, _giver(0.1 * k, robot, v), robot, v)
         ids, xy, vel, _ = crowd.ground_truth()
         steps.append((list(ids), xy.tobytes(), vel.tobytes()))
-    traces = [(pid, rec.deflection_trace) for pid, rec in sorted(crowd.log.items())]
-    return steps, traces
+    records = [(pid, repr(rec)) for pid, rec in sorted(crowd.log.items())]
+    return steps, records
 
 
 def test_a_crowd_walks_the_same_with_either_orca(monkeypatch: pytest.MonkeyPatch) -> None:
-    pyrvo_steps, pyrvo_traces = _crowd_walk(False, monkeypatch)
-    compiled_steps, compiled_traces = _crowd_walk(True, monkeypatch)
+    """With the compiled ORCA the crowd also perceives and anticipates through compiled code;
+    every position, velocity and record is what it is with pyrvo and the Python paths."""
+    pyrvo_steps, pyrvo_records = _crowd_walk(False, monkeypatch)
+    compiled_steps, compiled_records = _crowd_walk(True, monkeypatch)
     assert pyrvo_steps == compiled_steps
-    assert pyrvo_traces == compiled_traces
-    assert sum(len(trace) for _, trace in compiled_traces) > 100  # the counterfactual ran
-    assert max(len(ids) for ids, _, _ in compiled_steps) > 10
+    assert pyrvo_records == compiled_records
+    assert max(len(ids) for ids, _, _ in compiled_steps) >= 28  # the pairs' compiled pass ran
+    assert sum("deflection_trace=[(" in r for _, r in compiled_records) > 5

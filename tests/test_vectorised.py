@@ -5,7 +5,9 @@ bitwise reproducible and the regression baseline was recorded with the per-perso
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import struct
 
 import numpy as np
 from _give_way_check import assert_give_way_pairs_are_the_arrays
@@ -21,6 +23,7 @@ from handing_sim.pedestrians.percept import (
     headings_of,
     perceive,
     perceive_all,
+    perceive_all_compiled,
 )
 
 PARAMS = PedestrianParams()
@@ -98,6 +101,30 @@ def test_perceive_all_is_perceive_row_by_row(scene: tuple) -> None:
             assert got[k] is None
         else:
             assert got[k] == expected  # every field, exactly
+
+
+def _exact(percept: object) -> tuple:
+    """A percept's fields as exact values: floats by their bytes (-0.0 is not 0.0), with types."""
+    if percept is None:
+        return ()
+    return tuple(
+        (type(v).__name__, struct.pack("<d", v) if isinstance(v, float) else v)
+        for v in dataclasses.astuple(percept)
+    )
+
+
+@settings(max_examples=300, deadline=None)
+@given(scenes(), st.sampled_from([0.5, 12.25]))
+def test_compiled_percepts_are_perceive_alls(scene: tuple, t: float) -> None:
+    """The compiled percepts (numba, for a crowd on the compiled ORCA) are perceive_all's, every
+    field's bytes and type, people out of view or not wanted included."""
+    xy, vel, yaw, heights, pleases, wanted, giver = scene
+    bodies = [Body.from_height(float(h), PARAMS.body) for h in heights]
+    speeds = [1.0 + 0.1 * k for k in range(len(xy))]
+    args = (t, xy, vel, yaw.tolist(), bodies, speeds, pleases, giver)
+    rest = (PARAMS.perception, PARAMS.obstruction, wanted)
+    got, expected = perceive_all_compiled(*args, *rest), perceive_all(*args, *rest)
+    assert [_exact(p) for p in got] == [_exact(p) for p in expected]
 
 
 @settings(max_examples=200, deadline=None)

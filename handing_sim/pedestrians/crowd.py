@@ -30,6 +30,7 @@ from handing_sim.pedestrians.percept import (
     heading_of,
     headings_of,
     perceive_all,
+    perceive_all_compiled,
 )
 from handing_sim.pedestrians.social import common_focus, look_hazard, seen_standing
 
@@ -352,7 +353,8 @@ class Crowd:
                 self._hear(t_prev, t, xy, minds, giver)
             # A mind that holds a flyer or gave up keeps its intent (Mind.update): no percept.
             active = [not m.settled for m in minds]
-            percepts = perceive_all(
+            perceive = perceive_all_compiled if self._loco.compiled else perceive_all
+            percepts = perceive(
                 t,
                 xy,
                 vel,

@@ -374,3 +374,86 @@ def perceive_all(
     for (k, before, after), c in zip(rows, closest, strict=True):
         out[k] = Percept(t, *before, c, *after)
     return out
+
+
+def perceive_all_compiled(
+    t: float,
+    xy: np.ndarray,
+    velocity: np.ndarray,
+    yaw: list[float],
+    bodies: list[Body],
+    walk_speed: list[float],
+    last_please: list[float | None],
+    giver: GiverAppearance,
+    perception: PerceptionParams,
+    obstruction: ObstructionParams,
+    wanted: list[bool] | None = None,
+) -> list[Percept | None]:
+    """`perceive_all` with its arithmetic in one compiled call (`percept_compiled.fields`), so
+    the same percepts: for a crowd on the compiled ORCA, where numba is loaded anyway."""
+    from handing_sim.pedestrians.percept_compiled import fields
+
+    n = len(xy)
+    body = np.array(
+        [(b.eye_height, b.shoulder_half, b.shoulder_height, b.comfortable_height) for b in bodies],
+        dtype=float,
+    ).reshape(n, 4)
+    heard = np.array([math.nan if h is None else h for h in last_please], dtype=float)
+    described = np.concatenate(
+        [
+            giver.position,
+            giver.velocity,
+            giver.head_position,
+            giver.gaze_direction,
+            giver.flyer_position,
+            [giver.gaze_norm],
+        ]
+    ).astype(float)
+    who, rows = fields(
+        float(t),
+        np.ascontiguousarray(xy, dtype=float),
+        np.ascontiguousarray(velocity, dtype=float),
+        np.array(yaw, dtype=float),
+        body,
+        np.array(walk_speed, dtype=float),
+        heard,
+        np.ones(n, dtype=np.bool_) if wanted is None else np.array(wanted, dtype=np.bool_),
+        described,
+        perception.view_range.value,
+        perception.fov_half_angle.value,
+        obstruction.horizon.value,
+    )
+    out: list[Percept | None] = [None] * n
+    giver_speed, arm_forward = giver.speed, float(giver.hand_forward_m)
+    offered, giver_radius = bool(giver.flyer_in_hand), float(giver.radius)
+    is_robot = bool(giver.is_robot)
+    fz = float(giver.flyer_position[2])
+    for k, (d, b, ms, cl, ap, ttr, ga, c, ts, ru, lat, fa, fl, fzc, fd, since) in zip(
+        who.tolist(), rows.tolist(), strict=True
+    ):
+        out[k] = Percept(
+            t,
+            d,
+            b,
+            ms,
+            giver_speed,
+            cl,
+            ap,
+            ttr,
+            ga,
+            c,
+            ts,
+            ru,
+            lat,
+            fa,
+            fl,
+            fz,
+            fzc,
+            fd,
+            arm_forward,
+            offered,
+            since,
+            giver_radius,
+            is_robot,
+        )
+    return out
