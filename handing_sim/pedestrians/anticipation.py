@@ -25,9 +25,7 @@ import numpy as np
 
 from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import AnticipationParams
-
-# Role of walker i against walker j in `passing_roles`.
-FIRST, NONE, SECOND = -1, 0, 1
+from handing_sim.pedestrians.roles import FIRST, NONE, SECOND  # walker i's role against j
 
 
 def closest_approach(

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from handing_sim.pedestrians.anticipation import FIRST, NONE, SECOND
+from handing_sim.pedestrians.roles import FIRST, NONE, SECOND
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
