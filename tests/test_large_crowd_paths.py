@@ -28,7 +28,8 @@ from handing_sim.pedestrians.locomotion import Locomotion
 from handing_sim.pedestrians.neighbours import pairs_within, row_sums
 from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import Percept
-from handing_sim.pedestrians.social import seen_standing
+from handing_sim.pedestrians.social import common_focus, seen_standing
+from handing_sim.pedestrians.social_compiled import common_foci
 
 FOV = math.radians(100.0)
 
@@ -227,3 +228,32 @@ def test_a_percept_is_the_one_dataclasses_builds(values: tuple) -> None:
     assert replace(fast, t=1.0) == replace(plain, t=1.0)
     with pytest.raises(FrozenInstanceError):
         fast.t = 0.0  # type: ignore[misc]
+
+
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 12))
+def test_common_foci_are_common_focus_set_by_set(seed: int, k: int) -> None:
+    """The compiled batch of foci gives each set's `common_focus`, bit for bit: single
+    lookers, sets looking every which way, about parallel (the point far along their mean),
+    exactly opposite (no common point), and pairs whose normal matrix's smaller eigenvalue
+    lies at the parallel threshold to the last bits (where numpy's eigvalsh decides)."""
+    rng = np.random.default_rng(seed)
+    n = 40
+    xy = rng.uniform(-6.0, 6.0, (n, 2))
+    xy[rng.random(n) < 0.2] = 0.0
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    yaw[: n // 4] = 0.7 + rng.normal(0.0, 1e-3, n // 4)  # about parallel
+    yaw[n // 4 : n // 4 + 2] = (0.0, np.pi)  # exactly opposite (cos pi: not quite -1)
+    # Two lookers whose smaller eigenvalue 1 - |cos(angle)| is the threshold 0.03 * 2.
+    yaw[n // 4 + 2], yaw[n // 4 + 3] = 0.0, math.acos(0.94) + rng.choice([0.0, 1e-16, -1e-16])
+    facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()
+    sets = [np.sort(rng.choice(n, int(rng.integers(1, 9)), replace=False)) for _ in range(k)]
+    sets += [np.array([n // 4, n // 4 + 1]), np.array([n // 4 + 2, n // 4 + 3])]
+    sets += [np.arange(n // 4)]
+    offsets = np.concatenate([[0], np.cumsum([len(m) for m in sets])])
+    tolerance = PedestrianParams().social.gaze_tolerance.value
+    got = common_foci(np.concatenate(sets), offsets, xy, facing, tolerance)
+    for members, (count, point) in zip(sets, got, strict=True):
+        want_count, want_point = common_focus(xy[members], facing[members], tolerance)
+        assert count == want_count
+        assert _same_bytes(point, want_point)

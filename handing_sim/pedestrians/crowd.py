@@ -473,6 +473,9 @@ class Crowd:
         heading = headings_of(vel, yaw, speed)
         fov = self.params.perception.fov_half_angle.value
         them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
+        if self._loco.compiled:  # every set's focus at once, through numba (numba is loaded)
+            self._social_batched(t, dt, people, intents, xy, facing, them, seen, walkers)
+            return
         # Walkers who see the same standing people see the same focus: each set's once.
         focus: dict[bytes, tuple[int, np.ndarray]] = {}
         for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
@@ -482,6 +485,48 @@ class Crowd:
             if key not in focus:
                 focus[key] = common_focus(xy[them[row]], facing[them[row]], sp.gaze_tolerance.value)
             n, point = focus[key]
+            h = look_hazard(n, sp)
+            mind = people[k].mind
+            if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
+                intents[k] = mind.look(t, point, float(mind.rng.exponential(sp.look_mean.value)))
+
+    def _social_batched(
+        self,
+        t: float,
+        dt: float,
+        people: list[_Person],
+        intents: list[Intent],
+        xy: np.ndarray,
+        facing: np.ndarray,
+        them: np.ndarray,
+        seen: np.ndarray,
+        walkers: list[int],
+    ) -> None:
+        """`_social`'s looks with every distinct set of standing people's `common_focus` in
+        one batch (`social_compiled.common_foci`): the same foci, and the same draws from the
+        same minds in the same order."""
+        from handing_sim.pedestrians.social_compiled import common_foci
+
+        sp = self.params.social
+        index: dict[bytes, int] = {}
+        rows: list[np.ndarray] = []
+        chosen: list[tuple[int, int]] = []
+        for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
+            if not any_seen:
+                continue
+            s = index.setdefault(row.tobytes(), len(rows))
+            if s == len(rows):
+                rows.append(row)
+            chosen.append((k, s))
+        if not chosen:
+            return
+        mask = np.array(rows)
+        # Row by row, each set's members in index order, as xy[them[row]] takes them.
+        members = them[np.nonzero(mask)[1]]
+        offsets = np.concatenate([[0], np.cumsum(mask.sum(axis=1))])
+        foci = common_foci(members, offsets, xy, facing, sp.gaze_tolerance.value)
+        for k, s in chosen:
+            n, point = foci[s]
             h = look_hazard(n, sp)
             mind = people[k].mind
             if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
