@@ -216,25 +216,25 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
         print(line)
 
 
-def _load_compiled_orca() -> None:
-    """Import numba and load the compiled ORCA's kernels before anything is timed (once per
-    process; a crowd that can hold more than COMPILED_ABOVE people steps with it), and say
-    what that costs."""
+def _load_compiled() -> None:
+    """Import numba and load the compiled kernels (the ORCA, the anticipation's pairs, the
+    percepts, social influence's foci) before anything is timed, once per process (a crowd that
+    can hold more than COMPILED_ABOVE people steps with them), and say what that costs."""
     t0 = time.perf_counter()
-    loco = Locomotion(Geometry(), PedestrianParams().locomotion, compiled=True)
+    Locomotion(Geometry(), PedestrianParams().locomotion, compiled=True)
     t1 = time.perf_counter()
-    agents = np.array([loco.add(np.zeros(2), 0.2, 1.5)])
-    loco.step(agents, np.zeros((1, 2)), np.zeros((1, 2)), np.ones((1, 2)))
-    loco.without_robot(agents, np.zeros((1, 2)), np.zeros((1, 2)), np.array([0]))
+    area = _open_area(30)
+    _bench(area, 30, rate=30 * 60 / (area.length / 1.3))  # every kernel runs in it
     t2 = time.perf_counter()
     print(
-        f"compiled ORCA: numba imported in {t1 - t0:.2f} s, its kernels loaded in {t2 - t1:.2f} s "
-        "(compiled on first use on a new machine: longer)"
+        f"compiled crowd: numba imported in {t1 - t0:.2f} s; a first crowd of 30, its kernels "
+        f"loaded, {STEPS} steps in {t2 - t1:.2f} s (compiled on first use on a new "
+        "machine: longer)"
     )
 
 
 def main() -> None:
-    _load_compiled_orca()
+    _load_compiled()
     few = COMPILED_ABOVE - 50  # the crowd holds n + 50
     print(f"hall 12 x 8 m with a robot (pyrvo's ORCA up to {few} people, else compiled)")
     for n in (10, 30, 100):
