@@ -4,8 +4,9 @@ people per m^2 in an open area sized to fit (walkers crossing to the far side; t
 and new ones arrive), 30, 100, 300 and 1,000 people beside bare pyrvo with the crowd's own ORCA
 settings (the same time step, neighbour distance and count, time horizons, radii, speed caps and
 walls; agents walking to the far side and back, one preferred velocity each per step) and, when
-it is importable, navground's ORCA: the fastest of 4 alternated runs each, the ratio, and the
-cost per 100 people (flat when the cost is linear in people).
+it is importable, navground's ORCA, and the compiled ORCA the crowd steps with
+(`handing_sim.pedestrians.orca`) alone in the same way: the fastest of 4 alternated runs each,
+the ratio, and the cost per 100 people (flat when the cost is linear in people).
 
 Run: PYTHONPATH=. python benchmarks/pedestrians.py"""
 
@@ -137,6 +138,55 @@ def _bare_pyrvo(geometry: Geometry, n: int, seed: int = 0) -> float:
     return (time.perf_counter() - t0) / STEPS * 1e3
 
 
+def _bare_compiled(geometry: Geometry, n: int, seed: int = 0) -> float:
+    """`_bare_pyrvo` with the compiled ORCA (`handing_sim.pedestrians.orca`, RVO2's floats):
+    the same walkers, walls and settings, its rows written and read as arrays."""
+    from handing_sim.pedestrians import orca
+
+    params = PedestrianParams()
+    loco, flow = params.locomotion, FlowConfig()
+    walls = [
+        [(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))]
+        for a, b in geometry.wall_segments()
+    ]
+    sim = orca.Simulator(
+        loco.time_step.value,
+        loco.neighbor_dist.value,
+        int(loco.max_neighbors.value),
+        loco.time_horizon.value,
+        loco.time_horizon_obst.value,
+        0.2,
+        2.0,
+        orca.Obstacles(walls),
+    )
+    rng = np.random.default_rng(seed)
+    xy = _start_points(geometry, n, rng)
+    height = (flow.male_height_mean + flow.female_height_mean) / 2
+    v0 = flow.speed_mean
+    for x, y in xy:
+        sim.add_agent((float(x), float(y)))
+    sim.agents[:, orca.RADIUS] = params.body.body_radius.value * height
+    sim.agents[:, orca.MAX_SPEED] = v0 * loco.max_speed_factor.value
+    far = geometry.length / 2 - 1.0
+    goal_x = np.where(rng.random(n) < 0.5, -far, far)
+
+    def step() -> None:
+        pos = sim.agents[:, orca.PX : orca.PY + 1].astype(float)
+        arrived = np.abs(pos[:, 0] - goal_x) < 0.5
+        goal_x[arrived] = -goal_x[arrived]  # and back
+        d = np.column_stack([goal_x, pos[:, 1]]) - pos
+        pref = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None] * v0
+        sim.agents[:, orca.PREF_X : orca.PREF_Y + 1] = pref
+        sim.step()
+
+    for _ in range(10):  # under way before the timing
+        step()
+    t0 = time.perf_counter()
+    for _ in range(STEPS):
+        step()
+    return (time.perf_counter() - t0) / STEPS * 1e3
+
+
 def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:
     """ms per 0.1 s step of navground's ORCA behaviour (C++) with the same walkers, walls and
     time horizon, stepped by its own simulation; only when navground is importable."""
@@ -188,7 +238,7 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
             g = _open_area(n)
             ms, mean_n = _bench(g, n, rate=n * 60 / (g.length / 1.3))
             people[n] = mean_n
-            runs = {"crowd": ms, "pyrvo": _bare_pyrvo(g, n)}
+            runs = {"crowd": ms, "pyrvo": _bare_pyrvo(g, n), "compiled": _bare_compiled(g, n)}
             if has_navground:
                 try:
                     runs["navground"] = _navground(g, n)
@@ -208,7 +258,8 @@ def against_peers(sizes: tuple[int, ...] = (30, 100, 300, 1000)) -> None:
         line = (
             f"  {n:4d} people (crowd's mean {people[n]:6.1f}): crowd {crowd:7.2f} "
             f"({crowd / people[n] * 100:5.2f} per 100), bare pyrvo {rvo:6.3f} "
-            f"({rvo / n * 100:5.3f} per 100) ms/step: crowd / pyrvo {crowd / rvo:5.1f}x"
+            f"({rvo / n * 100:5.3f} per 100) ms/step: crowd / pyrvo {crowd / rvo:5.1f}x; "
+            f"bare compiled ORCA {best['compiled', n]:6.3f} ms/step"
         )
         if ("navground", n) in best:
             nav = best["navground", n]
