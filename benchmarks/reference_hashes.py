@@ -2,11 +2,14 @@
 machine-dependent `timing`), tracks and summaries of 3 scenarios x 16 trials, run through the
 CLI, and 4 gym-env episodes (observations, rewards, final info) through the public API.
 
-    python benchmarks/reference_hashes.py [--env-only] > before.json
+    python benchmarks/reference_hashes.py [--env-only] [--all-compiled] > before.json
     # ... change the code ...
-    python benchmarks/reference_hashes.py [--env-only] | diff before.json -
+    python benchmarks/reference_hashes.py [--env-only] [--all-compiled] | diff before.json -
 
-About 30 s on 2 cores. Equal hashes mean the same simulation output, byte for byte."""
+About 30 s on 2 cores. Equal hashes mean the same simulation output, byte for byte.
+`--all-compiled` puts every crowd on the compiled crowd (the ORCA and the kernels that a crowd
+of capacity above `locomotion.COMPILED_ABOVE` steps with), whose output must be pyrvo's and
+Python's: the same hashes with and without it."""
 
 import hashlib
 import json
@@ -22,8 +25,22 @@ def h(b):
     return hashlib.sha256(b).hexdigest()[:16]
 
 
-def experiment_hashes(tmp):
+# Every crowd on the compiled crowd (the crowd module reads the name it imported).
+_ALL_COMPILED = "import handing_sim.pedestrians.crowd as crowd; crowd.COMPILED_ABOVE = -1"
+
+
+def _all_compiled():
+    import handing_sim.pedestrians.crowd as crowd
+
+    crowd.COMPILED_ABOVE = -1
+
+
+def experiment_hashes(tmp, all_compiled=False):
     out = {}
+    cli = ["handing-sim"]
+    if all_compiled:
+        run_cli = "; import sys; from handing_sim.cli import main; sys.exit(main())"
+        cli = [sys.executable, "-c", _ALL_COMPILED + run_cli]
     for sc, seed in (
         ("scenarios/field_experiment.toml", 11),
         ("scenarios/busy_afternoon.toml", 12),
@@ -32,7 +49,7 @@ def experiment_hashes(tmp):
         d = Path(tmp) / Path(sc).stem
         subprocess.run(
             [
-                "handing-sim",
+                *cli,
                 "experiment",
                 "--scenario",
                 sc,
@@ -107,8 +124,11 @@ def env_hashes():
 
 if __name__ == "__main__":
     res = {}
+    all_compiled = "--all-compiled" in sys.argv
+    if all_compiled:
+        _all_compiled()
     if "--env-only" not in sys.argv:
         with tempfile.TemporaryDirectory() as tmp:
-            res.update(experiment_hashes(tmp))
+            res.update(experiment_hashes(tmp, all_compiled))
     res.update(env_hashes())
     print(json.dumps(res, indent=1, sort_keys=True))
