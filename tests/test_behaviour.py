@@ -363,3 +363,43 @@ def test_mind_inputs_are_typed_percepts_only():
         "float",
         "Percept | None",
     ]
+
+
+@pytest.mark.parametrize("seed", [4, 9])
+def test_an_idle_mind_without_a_percept_is_left_as_it_is(seed: int) -> None:
+    """`Mind.idle`: a walker's update without a percept changes nothing (which the crowd relies
+    on to skip it): at every step of a busy hall with a robot offering flyers, every idle,
+    unsettled mind updated without a percept keeps every attribute, its record and its random
+    state, and returns its intent."""
+    import copy
+
+    from handing_sim.core.geometry import Geometry
+    from handing_sim.pedestrians.crowd import Crowd
+    from handing_sim.pedestrians.flows import FlowConfig
+
+    crowd = Crowd(
+        Geometry(), FlowConfig(rate_midday=40.0), P, np.random.default_rng(seed), 40, "midday"
+    )
+    crowd.populate(0.0, 12)
+
+    def state(m: Mind) -> dict:
+        return {
+            k: v.bit_generator.state if isinstance(v, np.random.Generator) else repr(v)
+            for k, v in vars(m).items()
+        }
+
+    checked = 0
+    for k in range(300):
+        t = 0.1 * k
+        robot, v = np.array([-3.0 + 0.02 * k, 0.3]), np.array([0.2, 0.0])
+        giver = standing_giver(tuple(robot), t=t, velocity=tuple(v))
+        for p in crowd._people.values():
+            if p.mind.idle and not p.mind.settled:
+                twin = copy.deepcopy(p.mind)
+                assert twin.update(t, 0.1, None) is twin.intent
+                assert state(twin) == state(p.mind)
+                checked += 1
+        crowd.step(t, giver, robot, v)
+    assert checked > 1000
+    noticed = sum(r.noticed_t is not None for r in crowd.log.values())
+    assert noticed > 5  # minds in every state of noticing, understanding and deciding

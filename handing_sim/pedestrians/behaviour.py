@@ -213,6 +213,13 @@ class Mind:
         """Holding a flyer or given up: `update` keeps the intent as it is."""
         return self.holding or self._done
 
+    @property
+    def idle(self) -> bool:
+        """Walking on: `update` without a percept then changes nothing (no mechanism runs
+        without one but taking, watching and detouring, none of which a walker is doing), so
+        a crowd may leave it out."""
+        return self.intent.mode is Mode.WALK
+
     def hear(self, t_please: float | None) -> None:
         """Remember a 'Please' heard at `t_please` (hearing needs no line of sight)."""
         if t_please is not None:

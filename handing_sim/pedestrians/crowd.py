@@ -367,8 +367,9 @@ class Crowd:
                 pp.obstruction,
                 active,
             )
+            # A walker who sees no giver changes nothing in `Mind.update` (Mind.idle): skipped.
             intents = [
-                m.update(t, dt, percept) if go else m.intent
+                m.intent if not go or (percept is None and m.idle) else m.update(t, dt, percept)
                 for m, percept, go in zip(minds, percepts, active, strict=True)
             ]
         else:
