@@ -3,9 +3,9 @@
 
 pyrvo is the cheaper of the two for the few people of a field hall: numba's import and the
 loading of the compiled kernels cost about 0.75 s of every process that uses them (and their
-first compilation on a new machine about 18 s), which a field trial's four people never earn
-back (`docs/performance.md`). pyrvo takes one Python call per value set or read, so a step
-costs about a dozen calls per person."""
+first compilation on a new machine, all the kernels, about 35 s), which a field trial's four
+people never earn back (`docs/performance.md`). pyrvo takes one Python call per value set or
+read, so a step costs about a dozen calls per person."""
 
 from __future__ import annotations
 

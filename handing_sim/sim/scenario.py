@@ -71,7 +71,14 @@ class TrialConfig:
     home_y: float = bounded(0.0, -50.0, 50.0, "m")
     home_yaw: float = bounded(1.5707963, -6.2832, 6.2832, "rad")
     pedestrian_slots: int = bounded(
-        40, 1, 200, "", "the most people in the hall at once (MuJoCo's pool of pedestrian bodies)"
+        40,
+        1,
+        200,
+        "",
+        "the most people in the hall at once (MuJoCo's pool of pedestrian bodies); above 60 the "
+        "crowd steps with the compiled ORCA and kernels (the same results, faster for large "
+        "crowds; numba's start costs about 0.7 s a process, its first compilation on a machine "
+        "about 35 s)",
     )
 
 
