@@ -16,7 +16,13 @@ from test_crowd_shortcuts import _giver
 from handing_sim.core.geometry import Geometry
 from handing_sim.core.vecmath import norm, row_norms
 from handing_sim.pedestrians.behaviour import Mode
-from handing_sim.pedestrians.crowd import DEFLECTION_RANGE, Crowd, ahead_below, near_robot
+from handing_sim.pedestrians.crowd import (
+    DEFLECTION_RANGE,
+    Crowd,
+    ahead_below,
+    near_robot,
+    within_range,
+)
 from handing_sim.pedestrians.flows import FlowConfig
 from handing_sim.pedestrians.log import BehaviourStep
 from handing_sim.pedestrians.model import CrowdState
@@ -126,6 +132,26 @@ def test_near_robot_in_plain_floats_is_row_norms(robot: tuple, offsets: list) ->
     xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
     want = row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE
     assert near_robot(xy.tolist(), *robot) == want.tolist()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    robot=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
+    offsets=st.lists(
+        st.tuples(
+            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
+            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
+        ),
+        min_size=0,
+        max_size=60,
+    ),
+)
+def test_within_range_is_row_norms_for_few_and_many(robot: tuple, offsets: list) -> None:
+    """Plain floats for a few people, numpy beyond 24: row_norms' answer either way."""
+    rxy = np.array(robot)
+    xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
+    want = row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE
+    assert within_range(xy, *robot) == want.tolist()
 
 
 @settings(max_examples=500, deadline=None)

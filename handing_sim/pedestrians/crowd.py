@@ -40,6 +40,9 @@ _SPAWN_CLEARANCE = 0.6  # m: an entry point must be this clear of others (two bo
 # Reflexive avoidance of the giver is logged while it is within 3 m (a person's collision
 # avoidance acts mostly inside ~3 m; Karamouzas et al. 2014's tau0 = 3 s).
 DEFLECTION_RANGE = 3.0  # m
+# Up to this many people, who is within DEFLECTION_RANGE is tested in plain floats
+# (`near_robot`), beyond for all at once in numpy: the same floats either way.
+_FEW_NEAR = 24
 
 
 def near_robot(positions: list[list[float]], rx: float, ry: float) -> list[bool]:
@@ -52,6 +55,16 @@ def near_robot(positions: list[list[float]], rx: float, ry: float) -> list[bool]
         dx, dy = x - rx, y - ry
         out.append(math.sqrt(dx * dx + dy * dy) <= DEFLECTION_RANGE)
     return out
+
+
+def within_range(xy: np.ndarray, rx: float, ry: float) -> list[bool]:
+    """`near_robot` for the rows of `xy` (n, 2): in plain floats for a few people, beyond
+    _FEW_NEAR in numpy for all at once, the same floats (x - rx, its square, the sum of the two
+    squares and sqrt are each one IEEE operation either way)."""
+    if len(xy) <= _FEW_NEAR:
+        return near_robot(xy.tolist(), rx, ry)
+    dx, dy = xy[:, 0] - rx, xy[:, 1] - ry
+    return (np.sqrt(dx * dx + dy * dy) <= DEFLECTION_RANGE).tolist()
 
 
 @dataclass
@@ -583,8 +596,7 @@ class Crowd:
         velocity change the robot's presence caused (ORCA's answer with the robot minus its
         answer for the same moment without it), while the robot is within DEFLECTION_RANGE."""
         rx, ry = np.asarray(robot_xy).tolist()
-        positions = xy.tolist()
-        near = near_robot(positions, rx, ry)
+        near = within_range(xy, rx, ry)
         if not any(near):
             for p in people:
                 p.deflection = 0.0
@@ -593,23 +605,24 @@ class Crowd:
         speeds = np.hypot(pref[:, 0], pref[:, 1]).tolist()
         # Only those near the robot and walking are logged, so only they are solved again.
         wanted = [k for k, (c, v) in enumerate(zip(near, speeds, strict=True)) if c and v >= 0.3]
-        alone = np.zeros_like(new)
-        alone[wanted] = self._loco.without_robot(agents, xy, vel, np.array(wanted, dtype=int))
+        logged = set(wanted)
+        for k, p in enumerate(people):
+            if k not in logged:
+                p.deflection = 0.0
+        if not wanted:
+            return
+        alone = self._loco.without_robot(agents, xy, vel, np.array(wanted, dtype=int))
         rows = zip(
-            people,
-            near,
-            speeds,
-            pref.tolist(),
-            positions,
-            new.tolist(),
+            wanted,
+            pref[wanted].tolist(),
+            xy[wanted].tolist(),
+            new[wanted].tolist(),
             alone.tolist(),
             strict=True,
         )
         t = float(t)
-        for p, close, speed, (px, py), (x, y), (ax, ay), (bx, by) in rows:
-            if not close or speed < 0.3:
-                p.deflection = 0.0
-                continue
+        for k, (px, py), (x, y), (ax, ay), (bx, by) in rows:
+            p, speed = people[k], speeds[k]
             nx, ny = -py / speed, px / speed
             # Signed away from the robot: a push toward it is no avoidance of it.
             away = -1.0 if (rx - x) * nx + (ry - y) * ny > 0 else 1.0
