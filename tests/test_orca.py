@@ -351,3 +351,55 @@ def test_a_crowd_walks_the_same_with_either_orca(monkeypatch: pytest.MonkeyPatch
     assert pyrvo_records == compiled_records
     assert max(len(ids) for ids, _, _ in compiled_steps) >= 28  # the pairs' compiled pass ran
     assert sum("deflection_trace=[(" in r for _, r in compiled_records) > 5
+
+
+def _dense_walk(compiled: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list, list, int]:
+    """100 people at about 0.3 per m^2 in an open area with exits on three sides and a robot
+    offering flyers among them, for 15 s: enough people stand and look for social influence's
+    foci (and the anticipation's pairs within range, and the percepts) to run at scale."""
+    from handing_sim.core.geometry import Opening
+    from handing_sim.pedestrians import crowd as crowd_module
+    from handing_sim.pedestrians.crowd import Crowd
+    from handing_sim.pedestrians.flows import FlowConfig
+
+    monkeypatch.setattr(crowd_module, "COMPILED_ABOVE", -1 if compiled else 10**6)
+    side = math.sqrt(100 / 0.3)
+    area = Geometry(
+        length=side,
+        width=side,
+        openings=(
+            Opening("station", "west", 0.0, side - 1.0),
+            Opening("event_hall", "east", 0.0, side - 1.0),
+            Opening("shop", "north", 0.0, side / 3),
+        ),
+    )
+    rate = 100 * 60 / (side / 1.3)
+    crowd = Crowd(
+        area,
+        FlowConfig(rate_midday=rate),
+        PedestrianParams(),
+        np.random.default_rng(5),
+        150,
+        "midday",
+    )
+    crowd.populate(0.0, 100)
+    robot, v = np.array([0.0, -2.0]), np.array([0.3, 0.1])
+    steps = []
+    for k in range(150):
+        crowd.step(0.1 * k, _giver(0.1 * k, robot, v), robot, v)
+        ids, xy, vel, _ = crowd.ground_truth()
+        steps.append((list(ids), xy.tobytes(), vel.tobytes()))
+        robot = robot + v * 0.1
+    looked = sum(p.mind._looked for p in crowd._people.values())
+    records = [(pid, repr(rec)) for pid, rec in sorted(crowd.log.items())]
+    return steps, records, looked
+
+
+def test_a_dense_crowd_walks_the_same_with_either_crowd(monkeypatch: pytest.MonkeyPatch) -> None:
+    """At scale, where the compiled foci, pairs and percepts all run: every position, velocity
+    and record is what pyrvo and the Python paths give."""
+    python_steps, python_records, _ = _dense_walk(False, monkeypatch)
+    compiled_steps, compiled_records, looked = _dense_walk(True, monkeypatch)
+    assert python_steps == compiled_steps
+    assert python_records == compiled_records
+    assert looked > 3  # social influence's looks happened
