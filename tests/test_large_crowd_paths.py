@@ -166,7 +166,7 @@ def test_the_counterfactual_solve_finds_the_preferred_velocities_in_place(
     loco.step(agents, xy, vel, pref)
     which = np.flatnonzero(rng.random(n) < 0.6)
     written = copy.deepcopy(loco)
-    away = np.array([-1.0e5, -1.0e5, 0.0, 0.0, -1.0])
+    away = (-1.0e5, -1.0e5, 0.0, 0.0, -1.0)
     expected = written._sim.solve(agents, xy, vel, pref, written._robot, away)[which]
     assert _same_bytes(loco.without_robot(agents, xy, vel, which), expected)
 

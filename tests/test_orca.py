@@ -257,7 +257,7 @@ def test_solve_writes_rows_as_pyrvo_rounds_them_and_keeps_the_robots_radius():
     xy, vel, pref = (rng.uniform(-3.0, 3.0, (5, 2)) for _ in range(3))
     sim.agents[0, orca.RADIUS] = 0.45
     twin = sim.copy()
-    got = sim.solve(agents, xy, vel, pref, 0, np.array([0.3, -0.2, 0.4, 0.1, -1.0]))
+    got = sim.solve(agents, xy, vel, pref, 0, (0.3, -0.2, 0.4, 0.1, -1.0))
     twin.agents[agents, orca.PX : orca.PY + 1] = xy
     twin.agents[agents, orca.VX : orca.VY + 1] = vel
     twin.agents[agents, orca.PREF_X : orca.PREF_Y + 1] = pref

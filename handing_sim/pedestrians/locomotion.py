@@ -185,8 +185,7 @@ class Locomotion:
         `vel` and preferring `pref`. Positions are not advanced here (the caller integrates)."""
         (x, y), (vx, vy) = self.robot_xy.tolist(), self.robot_vel.tolist()
         radius = max(self.robot_radius_for(xy), 1e-3)
-        robot = np.array([x, y, vx, vy, radius])
-        return self._sim.solve(agents, xy, vel, pref, self._robot, robot)
+        return self._sim.solve(agents, xy, vel, pref, self._robot, (x, y, vx, vy, radius))
 
     def without_robot(
         self, agents: np.ndarray, xy: np.ndarray, vel: np.ndarray, which: np.ndarray
@@ -203,4 +202,4 @@ class Locomotion:
 
 
 # The robot out of everyone's reach, standing, its radius kept.
-_ROBOT_AWAY = np.array([-_PARK, -_PARK, 0.0, 0.0, -1.0])
+_ROBOT_AWAY = (-_PARK, -_PARK, 0.0, 0.0, -1.0)

@@ -322,7 +322,7 @@ class Simulator:
         vel: np.ndarray,
         pref: np.ndarray | None,
         robot: int,
-        robot_state: np.ndarray,
+        robot_state: tuple[float, float, float, float, float],
         which: np.ndarray | None = None,
     ) -> np.ndarray:
         """One call for a crowd's step: write the agents' rows (float64 in, rounded as pyrvo

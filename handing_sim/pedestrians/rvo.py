@@ -78,13 +78,13 @@ class PyrvoSimulator:
         vel: np.ndarray,
         pref: np.ndarray | None,
         robot: int,
-        robot_state: np.ndarray,
+        robot_state: tuple[float, float, float, float, float],
         which: np.ndarray | None = None,
     ) -> np.ndarray:
         """`orca.Simulator.solve`: with `which` None a step's new velocities of `agents`, else
         those of `agents[which]` (pyrvo solves every agent either way)."""
         sim = self._sim
-        x, y, vx, vy, radius = robot_state.tolist()
+        x, y, vx, vy, radius = robot_state
         sim.set_agent_position(robot, (x, y))
         sim.set_agent_velocity(robot, (vx, vy))
         sim.set_agent_pref_velocity(robot, (vx, vy))
