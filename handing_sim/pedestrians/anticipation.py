@@ -199,12 +199,11 @@ def _give_way_neighbours(
     for the sign of a zero, as numpy starts from +0.0; here a zero dot product only meets a
     comparison, and a zero tau none, so no result can tell)."""
     n = len(xy)
-    walkers = np.flatnonzero(_walking(vel, pref, params))
-    if len(walkers) < 2:
+    pairs = _candidate_pairs(xy, vel, pref, params)
+    if pairs is None:
         return None
+    i, j = pairs
     reach = params.range.value
-    i, j = pairs_within(xy[walkers], reach)
-    i, j = walkers[i], walkers[j]
     x, y = xy[:, 0], xy[:, 1]
     hx, hy = heading[:, 0], heading[:, 1]
     dpx, dpy = x[j] - x[i], y[j] - y[i]
@@ -230,6 +229,18 @@ def _give_way_neighbours(
     return row_sums(i, j, _corrections(r, mpd, tau, roles, heading[i], params), n)
 
 
+def _candidate_pairs(
+    xy: np.ndarray, vel: np.ndarray, pref: np.ndarray, params: AnticipationParams
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The ordered pairs (i, j) of walkers within about `range` of each other (a k-d tree's
+    candidates: the caller tests the distance itself), or None with fewer than two walkers."""
+    walkers = np.flatnonzero(_walking(vel, pref, params))
+    if len(walkers) < 2:
+        return None
+    i, j = pairs_within(xy[walkers], params.range.value)
+    return walkers[i], walkers[j]
+
+
 def _give_way_compiled(
     xy: np.ndarray,
     vel: np.ndarray,
@@ -243,20 +254,19 @@ def _give_way_compiled(
     (`anticipation_compiled.corrections`), so the same floats."""
     from handing_sim.pedestrians.anticipation_compiled import corrections
 
-    walkers = np.flatnonzero(_walking(vel, pref, params))
-    if len(walkers) < 2:
+    pairs = _candidate_pairs(xy, vel, pref, params)
+    if pairs is None:
         return None
-    reach = params.range.value
-    i, j = pairs_within(xy[walkers], reach)
+    i, j = pairs
     any_conflict, delta = corrections(
-        walkers[i],
-        walkers[j],
+        i,
+        j,
         xy,
         vel,
         pref,
         heading,
         excluded,
-        reach,
+        params.range.value,
         float(np.cos(fov_half_angle)),
         params.horizon.value,
         params.mpd_threshold.value,

@@ -487,64 +487,41 @@ class Crowd:
         heading = headings_of(vel, yaw, speed)
         fov = self.params.perception.fov_half_angle.value
         them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
-        if self._loco.compiled:  # every set's focus at once, through numba (numba is loaded)
-            self._social_batched(t, dt, people, intents, xy, facing, them, seen, walkers)
-            return
+        keyed = [
+            (k, row.tobytes(), row)
+            for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True)
+            if any_seen
+        ]
         # Walkers who see the same standing people see the same focus: each set's once.
-        focus: dict[bytes, tuple[int, np.ndarray]] = {}
-        for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
-            if not any_seen:
-                continue
-            key = row.tobytes()
-            if key not in focus:
-                focus[key] = common_focus(xy[them[row]], facing[them[row]], sp.gaze_tolerance.value)
+        focus = self._foci({key: row for _, key, row in keyed}, them, xy, facing)
+        for k, key, _ in keyed:
             n, point = focus[key]
             h = look_hazard(n, sp)
             mind = people[k].mind
             if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
                 intents[k] = mind.look(t, point, float(mind.rng.exponential(sp.look_mean.value)))
 
-    def _social_batched(
-        self,
-        t: float,
-        dt: float,
-        people: list[_Person],
-        intents: list[Intent],
-        xy: np.ndarray,
-        facing: np.ndarray,
-        them: np.ndarray,
-        seen: np.ndarray,
-        walkers: list[int],
-    ) -> None:
-        """`_social`'s looks with every distinct set of standing people's `common_focus` in
-        one batch (`social_compiled.common_foci`): the same foci, and the same draws from the
-        same minds in the same order."""
+    def _foci(
+        self, sets: dict[bytes, np.ndarray], them: np.ndarray, xy: np.ndarray, facing: np.ndarray
+    ) -> dict[bytes, tuple[int, np.ndarray]]:
+        """`common_focus` of each set of standing people (a mask over `them`, by its bytes):
+        one by one, or in a crowd on the compiled ORCA (numba is loaded) all in one batch
+        (`social_compiled.common_foci`), which gives the same foci."""
+        tolerance = self.params.social.gaze_tolerance.value
+        if not self._loco.compiled:
+            return {
+                key: common_focus(xy[them[row]], facing[them[row]], tolerance)
+                for key, row in sets.items()
+            }
+        if not sets:
+            return {}
         from handing_sim.pedestrians.social_compiled import common_foci
 
-        sp = self.params.social
-        index: dict[bytes, int] = {}
-        rows: list[np.ndarray] = []
-        chosen: list[tuple[int, int]] = []
-        for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True):
-            if not any_seen:
-                continue
-            s = index.setdefault(row.tobytes(), len(rows))
-            if s == len(rows):
-                rows.append(row)
-            chosen.append((k, s))
-        if not chosen:
-            return
-        mask = np.array(rows)
+        mask = np.array(list(sets.values()))
         # Row by row, each set's members in index order, as xy[them[row]] takes them.
         members = them[np.nonzero(mask)[1]]
         offsets = np.concatenate([[0], np.cumsum(mask.sum(axis=1))])
-        foci = common_foci(members, offsets, xy, facing, sp.gaze_tolerance.value)
-        for k, s in chosen:
-            n, point = foci[s]
-            h = look_hazard(n, sp)
-            mind = people[k].mind
-            if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
-                intents[k] = mind.look(t, point, float(mind.rng.exponential(sp.look_mean.value)))
+        return dict(zip(sets, common_foci(members, offsets, xy, facing, tolerance), strict=True))
 
     def _anticipate(
         self,

@@ -196,8 +196,9 @@ class Locomotion:
         `step` overwrites every agent it moves, so the simulation itself is unchanged. An ORCA
         step moves the agents and sets their velocities, never their preferred velocities:
         those `step` wrote are still in place, so only the positions and velocities are
-        written again. Only the agents asked for are solved, in a tree built as a whole step
-        builds it (which reorders the tree's agent list as RVO2's step would)."""
+        written again. The compiled ORCA solves only the agents asked for, in a tree built as
+        a whole step builds it (which reorders the tree's agent list as RVO2's step would);
+        pyrvo solves everyone."""
         return self._sim.solve(agents, xy, vel, None, self._robot, _ROBOT_AWAY, which)
 
 

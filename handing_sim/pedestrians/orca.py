@@ -415,22 +415,41 @@ def _insert_agent(rows, me, other, range_sq, cap, nb_d, nb_i, count):
     if dist_sq < range_sq:
         if count < cap:
             count += 1
-        i = count - 1
-        while i != 0 and dist_sq < nb_d[i - 1]:
-            nb_d[i] = nb_d[i - 1]
-            nb_i[i] = nb_i[i - 1]
-            i -= 1
-        nb_d[i] = dist_sq
-        nb_i[i] = other
+        _insert_sorted(nb_d, nb_i, count - 1, dist_sq, other)
         if count == cap:
             range_sq = nb_d[count - 1]
     return count, range_sq
 
 
 @_jit
+def _insert_sorted(nb_d, nb_i, last, dist_sq, item):
+    """RVO2's insertion into a neighbour list sorted by distance: from slot `last` (a new
+    slot, or the farthest one, dropped), shift every farther neighbour one slot on and put
+    `item` before them (after any at exactly its distance)."""
+    i = last
+    while i != 0 and dist_sq < nb_d[i - 1]:
+        nb_d[i] = nb_d[i - 1]
+        nb_i[i] = nb_i[i - 1]
+        i -= 1
+    nb_d[i] = dist_sq
+    nb_i[i] = item
+
+
+@_jit
 def _pos(x):
     """std::max(0.0F, x)."""
     return x if ZERO < x else ZERO
+
+
+@_jit
+def _box_dist_sq(t_flt, node, px, py):
+    """The squared distance from (px, py) to a node's bounding box (min x, max x, min y,
+    max y), as queryAgentTreeRecursive sums it."""
+    a = _pos(t_flt[node, 0] - px)
+    b = _pos(px - t_flt[node, 1])
+    c = _pos(t_flt[node, 2] - py)
+    d = _pos(py - t_flt[node, 3])
+    return a * a + b * b + c * c + d * d
 
 
 @_jit
@@ -455,16 +474,8 @@ def _agent_neighbors(rows, me, order, t_int, t_flt, range_sq, cap, nb_d, nb_i, s
                 )
             continue
         lft, rgt = t_int[node, 2], t_int[node, 3]
-        a = _pos(t_flt[lft, 0] - px)
-        b = _pos(px - t_flt[lft, 1])
-        c = _pos(t_flt[lft, 2] - py)
-        d = _pos(py - t_flt[lft, 3])
-        dist_left = a * a + b * b + c * c + d * d
-        a = _pos(t_flt[rgt, 0] - px)
-        b = _pos(px - t_flt[rgt, 1])
-        c = _pos(t_flt[rgt, 2] - py)
-        d = _pos(py - t_flt[rgt, 3])
-        dist_right = a * a + b * b + c * c + d * d
+        dist_left = _box_dist_sq(t_flt, lft, px, py)
+        dist_right = _box_dist_sq(t_flt, rgt, px, py)
         if dist_left < dist_right:
             if dist_left < range_sq:
                 s_node[top], s_dist[top] = rgt, dist_right
@@ -494,13 +505,7 @@ def _insert_obstacle(px, py, o, o_point, o_next, range_sq, nb_d, nb_i, count):
     dist_sq = dx * dx + dy * dy
     if dist_sq < range_sq:
         count += 1
-        i = count - 1
-        while i != 0 and dist_sq < nb_d[i - 1]:
-            nb_d[i] = nb_d[i - 1]
-            nb_i[i] = nb_i[i - 1]
-            i -= 1
-        nb_d[i] = dist_sq
-        nb_i[i] = o
+        _insert_sorted(nb_d, nb_i, count - 1, dist_sq, o)
     return count
 
 
