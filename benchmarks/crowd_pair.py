@@ -14,10 +14,7 @@ Per size: ms per 0.1 s step for each checkout, then the line
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
+import runpy
 from pathlib import Path
 
 _WORKER = r"""
@@ -35,22 +32,8 @@ for line in sys.stdin:
     ms, _ = pedestrians._bench(area, n, rate=n * 60 / (area.length / 1.3))
     print(json.dumps(ms), flush=True)
 """
-
-
-def _start(tree: Path) -> subprocess.Popen[str]:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    worker = subprocess.Popen(
-        [sys.executable, "-c", _WORKER],
-        cwd=tree,
-        env=env,
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    assert worker.stdout is not None
-    if worker.stdout.readline().strip() != "ready":
-        raise RuntimeError(f"{tree}: the worker did not start")
-    return worker
+# The workers are started, asked and stopped as benchmarks/trial_pair.py does it.
+_pair = runpy.run_path(str(Path(__file__).with_name("trial_pair.py")))
 
 
 def main() -> None:
@@ -62,23 +45,16 @@ def main() -> None:
     args = parser.parse_args()
     trees = [args.before.resolve(), args.after.resolve()]
     sizes = [int(s) for s in args.sizes.split(",")]
-    workers = [_start(tree) for tree in trees]
+    workers = [_pair["start_worker"](tree, _WORKER) for tree in trees]
     best: dict[tuple[int, int], float] = {}
     try:
         for r in range(args.rounds):
             for n in sizes:
                 for i in (0, 1) if r % 2 == 0 else (1, 0):
-                    worker = workers[i]
-                    assert worker.stdin is not None and worker.stdout is not None
-                    worker.stdin.write(f"{n}\n")
-                    worker.stdin.flush()
-                    ms = json.loads(worker.stdout.readline())
+                    ms = _pair["ask"](workers[i], str(n))
                     best[i, n] = min(best.get((i, n), ms), ms)
     finally:
-        for worker in workers:
-            if worker.stdin is not None:
-                worker.stdin.close()
-            worker.wait()
+        _pair["stop"](workers)
     for n in sizes:
         before, after = best[0, n], best[1, n]
         print(f"{n} people: before {before:.2f}, after {after:.2f} ms per step")

@@ -12,9 +12,11 @@ Run: PYTHONPATH=. python benchmarks/pedestrians.py"""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pyrvo
@@ -91,51 +93,84 @@ def _start_points(geometry: Geometry, n: int, rng: np.random.Generator) -> np.nd
     return points
 
 
-def _bare_pyrvo(geometry: Geometry, n: int, seed: int = 0) -> float:
-    """ms per 0.1 s step of pyrvo alone with the crowd's ORCA settings: `n` walkers of mean
-    height at the mean free speed, each walking to the far side and back."""
-    params = PedestrianParams()
-    loco, flow = params.locomotion, FlowConfig()
-    sim = pyrvo.RVOSimulator(
-        loco.time_step.value,
-        loco.neighbor_dist.value,
-        int(loco.max_neighbors.value),
-        loco.time_horizon.value,
-        loco.time_horizon_obst.value,
-        0.2,
-        2.0,
-    )
-    for a, b in geometry.wall_segments():  # as handing_sim.pedestrians.locomotion does
-        sim.add_obstacle([(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))])
-    sim.process_obstacles()
-    rng = np.random.default_rng(seed)
-    xy = _start_points(geometry, n, rng)
-    height = (flow.male_height_mean + flow.female_height_mean) / 2
-    radius = params.body.body_radius.value * height
-    v0 = flow.speed_mean
-    agents = [sim.add_agent((float(x), float(y))) for x, y in xy]
-    for a in agents:
-        sim.set_agent_radius(a, radius)
-        sim.set_agent_max_speed(a, v0 * loco.max_speed_factor.value)
-    far = geometry.length / 2 - 1.0
-    goal_x = np.where(rng.random(n) < 0.5, -far, far)
+@dataclasses.dataclass
+class _BareWalkers:
+    """What the bare ORCA runs share: the crowd's ORCA settings (RVOSimulator's arguments), the
+    walls as the crowd's Locomotion gives them, `n` start points, the walkers' radius (mean
+    height), speed cap and free speed, and each one's goal on the far side."""
 
-    def step() -> None:
-        pos = np.array([(q.x, q.y) for q in map(sim.get_agent_position, agents)])
-        arrived = np.abs(pos[:, 0] - goal_x) < 0.5
-        goal_x[arrived] = -goal_x[arrived]  # and back
-        d = np.column_stack([goal_x, pos[:, 1]]) - pos
-        pref = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None] * v0
-        for a, v in zip(agents, pref.tolist(), strict=True):
-            sim.set_agent_pref_velocity(a, (v[0], v[1]))
-        sim.do_step()
+    settings: tuple
+    walls: list
+    xy: np.ndarray
+    radius: float
+    max_speed: float
+    v0: float
+    goal_x: np.ndarray
 
-    for _ in range(10):  # under way before the timing
+    @classmethod
+    def of(cls, geometry: Geometry, n: int, seed: int) -> _BareWalkers:
+        params = PedestrianParams()
+        loco, flow = params.locomotion, FlowConfig()
+        settings = (
+            loco.time_step.value,
+            loco.neighbor_dist.value,
+            int(loco.max_neighbors.value),
+            loco.time_horizon.value,
+            loco.time_horizon_obst.value,
+            0.2,
+            2.0,
+        )
+        walls = [  # as handing_sim.pedestrians.locomotion builds them
+            [(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))]
+            for a, b in geometry.wall_segments()
+        ]
+        rng = np.random.default_rng(seed)
+        xy = _start_points(geometry, n, rng)
+        height = (flow.male_height_mean + flow.female_height_mean) / 2
+        v0 = flow.speed_mean
+        far = geometry.length / 2 - 1.0
+        goal_x = np.where(rng.random(n) < 0.5, -far, far)
+        radius = params.body.body_radius.value * height
+        return cls(settings, walls, xy, radius, v0 * loco.max_speed_factor.value, v0, goal_x)
+
+    def preferred(self, pos: np.ndarray) -> np.ndarray:
+        """Toward each walker's goal at the free speed, turning back at the far side."""
+        arrived = np.abs(pos[:, 0] - self.goal_x) < 0.5
+        self.goal_x[arrived] = -self.goal_x[arrived]
+        d = np.column_stack([self.goal_x, pos[:, 1]]) - pos
+        return d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None] * self.v0
+
+
+def _timed(step: Callable[[], None]) -> float:
+    """ms per call of `step`, over STEPS calls after 10 to get under way."""
+    for _ in range(10):
         step()
     t0 = time.perf_counter()
     for _ in range(STEPS):
         step()
     return (time.perf_counter() - t0) / STEPS * 1e3
+
+
+def _bare_pyrvo(geometry: Geometry, n: int, seed: int = 0) -> float:
+    """ms per 0.1 s step of pyrvo alone with the crowd's ORCA settings: `n` walkers of mean
+    height at the mean free speed, each walking to the far side and back."""
+    w = _BareWalkers.of(geometry, n, seed)
+    sim = pyrvo.RVOSimulator(*w.settings)
+    for wall in w.walls:
+        sim.add_obstacle(wall)
+    sim.process_obstacles()
+    agents = [sim.add_agent((float(x), float(y))) for x, y in w.xy]
+    for a in agents:
+        sim.set_agent_radius(a, w.radius)
+        sim.set_agent_max_speed(a, w.max_speed)
+
+    def step() -> None:
+        pos = np.array([(q.x, q.y) for q in map(sim.get_agent_position, agents)])
+        for a, v in zip(agents, w.preferred(pos).tolist(), strict=True):
+            sim.set_agent_pref_velocity(a, (v[0], v[1]))
+        sim.do_step()
+
+    return _timed(step)
 
 
 def _bare_compiled(geometry: Geometry, n: int, seed: int = 0) -> float:
@@ -143,48 +178,19 @@ def _bare_compiled(geometry: Geometry, n: int, seed: int = 0) -> float:
     the same walkers, walls and settings, its rows written and read as arrays."""
     from handing_sim.pedestrians import orca
 
-    params = PedestrianParams()
-    loco, flow = params.locomotion, FlowConfig()
-    walls = [
-        [(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))]
-        for a, b in geometry.wall_segments()
-    ]
-    sim = orca.Simulator(
-        loco.time_step.value,
-        loco.neighbor_dist.value,
-        int(loco.max_neighbors.value),
-        loco.time_horizon.value,
-        loco.time_horizon_obst.value,
-        0.2,
-        2.0,
-        orca.Obstacles(walls),
-    )
-    rng = np.random.default_rng(seed)
-    xy = _start_points(geometry, n, rng)
-    height = (flow.male_height_mean + flow.female_height_mean) / 2
-    v0 = flow.speed_mean
-    for x, y in xy:
+    w = _BareWalkers.of(geometry, n, seed)
+    sim = orca.Simulator(*w.settings, orca.Obstacles(w.walls))
+    for x, y in w.xy:
         sim.add_agent((float(x), float(y)))
-    sim.agents[:, orca.RADIUS] = params.body.body_radius.value * height
-    sim.agents[:, orca.MAX_SPEED] = v0 * loco.max_speed_factor.value
-    far = geometry.length / 2 - 1.0
-    goal_x = np.where(rng.random(n) < 0.5, -far, far)
+    sim.agents[:, orca.RADIUS] = w.radius
+    sim.agents[:, orca.MAX_SPEED] = w.max_speed
 
     def step() -> None:
         pos = sim.agents[:, orca.PX : orca.PY + 1].astype(float)
-        arrived = np.abs(pos[:, 0] - goal_x) < 0.5
-        goal_x[arrived] = -goal_x[arrived]  # and back
-        d = np.column_stack([goal_x, pos[:, 1]]) - pos
-        pref = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None] * v0
-        sim.agents[:, orca.PREF_X : orca.PREF_Y + 1] = pref
+        sim.agents[:, orca.PREF_X : orca.PREF_Y + 1] = w.preferred(pos)
         sim.step()
 
-    for _ in range(10):  # under way before the timing
-        step()
-    t0 = time.perf_counter()
-    for _ in range(STEPS):
-        step()
-    return (time.perf_counter() - t0) / STEPS * 1e3
+    return _timed(step)
 
 
 def _navground(geometry: Geometry, n: int, seed: int = 0) -> float:

@@ -61,10 +61,12 @@ for line in sys.stdin:
 """
 
 
-def _start(tree: Path, scenario: str) -> subprocess.Popen[str]:
+def start_worker(tree: Path, code: str, *args: str) -> subprocess.Popen[str]:
+    """A worker process running `code` (with `args`) in checkout `tree`, its tree first on the
+    path, once it has said "ready"; it reads one task per line and answers one per line."""
     env = dict(os.environ, PYTHONPATH=str(tree))
     worker = subprocess.Popen(
-        [sys.executable, "-c", _WORKER, scenario],
+        [sys.executable, "-c", code, *args],
         cwd=tree,
         env=env,
         stdin=subprocess.PIPE,
@@ -77,6 +79,22 @@ def _start(tree: Path, scenario: str) -> subprocess.Popen[str]:
     return worker
 
 
+def ask(worker: subprocess.Popen[str], task: str) -> object:
+    """Give `worker` one task line; its one-line JSON answer."""
+    assert worker.stdin is not None and worker.stdout is not None
+    worker.stdin.write(task + "\n")
+    worker.stdin.flush()
+    return json.loads(worker.stdout.readline())
+
+
+def stop(workers: list[subprocess.Popen[str]]) -> None:
+    """Close the workers' input (each then ends) and wait for them."""
+    for worker in workers:
+        if worker.stdin is not None:
+            worker.stdin.close()
+        worker.wait()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("before", type=Path)
@@ -86,7 +104,7 @@ def main() -> None:
     args = parser.parse_args()
     trees = [args.before.resolve(), args.after.resolve()]
     scenario_path = str(Path(args.scenario).resolve()) if args.scenario else ""
-    workers = [_start(tree, scenario_path) for tree in trees]
+    workers = [start_worker(tree, _WORKER, scenario_path) for tree in trees]
     from handing_sim.sim import scenario
 
     conditions = scenario.load(scenario_path or None).scenario.experiment.conditions
@@ -95,18 +113,11 @@ def main() -> None:
         for k in range(args.trials):
             for condition in conditions:
                 for i in (0, 1) if k % 2 == 0 else (1, 0):
-                    worker = workers[i]
-                    assert worker.stdin is not None and worker.stdout is not None
-                    worker.stdin.write(f"{k} {condition}\n")
-                    worker.stdin.flush()
-                    cpu, physics = json.loads(worker.stdout.readline())
+                    cpu, physics = ask(workers[i], f"{k} {condition}")
                     totals[i][0] += cpu
                     totals[i][1] += physics
     finally:
-        for worker in workers:
-            if worker.stdin is not None:
-                worker.stdin.close()
-            worker.wait()
+        stop(workers)
     for tree, (cpu, physics) in zip(trees, totals, strict=True):
         print(
             f"{tree}: {len(conditions) * args.trials} trials, {cpu:.2f} CPU s = physics "
