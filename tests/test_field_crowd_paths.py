@@ -114,18 +114,17 @@ def test_a_behaviour_step_is_the_one_dataclasses_builds(values: tuple) -> None:
 _EDGE = [3.0, np.nextafter(3.0, 0.0), np.nextafter(3.0, 4.0), 1.8, 2.4, 0.0, -0.0]
 
 
+_ROBOT = st.tuples(st.floats(-8, 8), st.floats(-5, 5))
+
+
+def _offsets(most: int) -> st.SearchStrategy[list]:
+    """Up to `most` people's offsets from the robot, on the range's edge too."""
+    coordinate = st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE]))
+    return st.lists(st.tuples(coordinate, coordinate), min_size=0, max_size=most)
+
+
 @settings(max_examples=300, deadline=None)
-@given(
-    robot=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
-    offsets=st.lists(
-        st.tuples(
-            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
-            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
-        ),
-        min_size=0,
-        max_size=12,
-    ),
-)
+@given(robot=_ROBOT, offsets=_offsets(12))
 def test_near_robot_in_plain_floats_is_row_norms(robot: tuple, offsets: list) -> None:
     """Also on the range's edge (offsets of exactly 3 m and one float either side)."""
     rxy = np.array(robot)
@@ -135,17 +134,7 @@ def test_near_robot_in_plain_floats_is_row_norms(robot: tuple, offsets: list) ->
 
 
 @settings(max_examples=200, deadline=None)
-@given(
-    robot=st.tuples(st.floats(-8, 8), st.floats(-5, 5)),
-    offsets=st.lists(
-        st.tuples(
-            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
-            st.one_of(st.floats(-6, 6), st.sampled_from(_EDGE + [-v for v in _EDGE])),
-        ),
-        min_size=0,
-        max_size=60,
-    ),
-)
+@given(robot=_ROBOT, offsets=_offsets(60))
 def test_within_range_is_row_norms_for_few_and_many(robot: tuple, offsets: list) -> None:
     """Plain floats for a few people, numpy beyond 24: row_norms' answer either way."""
     rxy = np.array(robot)

@@ -65,13 +65,18 @@ def _crowd(seed: int, n: int, spread: float, grid: float) -> tuple[np.ndarray, .
     return xy, vel, pref, heading, excluded
 
 
-@settings(max_examples=300, deadline=None)
-@given(
+# Random crowds for `_crowd`: sizes across SMALL and LARGE, dense to sparse, on grids that
+# put pairs exactly at the range.
+_CROWDS = given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(2, 90),
     spread=st.sampled_from([1.0, 4.0, 9.0, 20.0]),
     grid=st.sampled_from([1.5, 2.0, 3.0, 6.0]),
 )
+
+
+@settings(max_examples=300, deadline=None)
+@_CROWDS
 def test_give_way_neighbours_are_the_arrays(seed: int, n: int, spread: float, grid: float) -> None:
     xy, vel, pref, heading, excluded = _crowd(seed, n, spread, grid)
     args = (xy, vel, pref, heading, excluded, FOV, PedestrianParams().anticipation)
@@ -79,12 +84,7 @@ def test_give_way_neighbours_are_the_arrays(seed: int, n: int, spread: float, gr
 
 
 @settings(max_examples=300, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    n=st.integers(2, 90),
-    spread=st.sampled_from([1.0, 4.0, 9.0, 20.0]),
-    grid=st.sampled_from([1.5, 2.0, 3.0, 6.0]),
-)
+@_CROWDS
 def test_give_way_compiled_is_the_neighbours_pass(
     seed: int, n: int, spread: float, grid: float
 ) -> None:

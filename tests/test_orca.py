@@ -59,6 +59,13 @@ def _assert_same(theirs: pyrvo.RVOSimulator, ours: orca.Simulator, step: int) ->
     )
 
 
+def _step_both(theirs: pyrvo.RVOSimulator, ours: orca.Simulator, step: int) -> None:
+    """One step of each, then every agent compared."""
+    theirs.do_step()
+    ours.step()
+    _assert_same(theirs, ours, step)
+
+
 def _toward(goal: tuple[float, float], pos: tuple[float, float]) -> tuple[float, float]:
     gx, gy = goal[0] - pos[0], goal[1] - pos[1]
     if gx * gx + gy * gy > 1.0:
@@ -103,9 +110,7 @@ def test_circle_example():
     for step in range(160):
         for a in range(n):
             _set_pref(theirs, ours, a, _toward(goals[a], theirs.get_agent_position(a).to_tuple()))
-        theirs.do_step()
-        ours.step()
-        _assert_same(theirs, ours, step)
+        _step_both(theirs, ours, step)
 
 
 def test_blocks_example():
@@ -120,9 +125,7 @@ def test_blocks_example():
             gx, gy = _toward(corners[goal], theirs.get_agent_position(a).to_tuple())
             angle, dist = rnd.random() * 2.0 * math.pi, rnd.random() * 1e-4
             _set_pref(theirs, ours, a, (gx + math.cos(angle) * dist, gy + math.sin(angle) * dist))
-        theirs.do_step()
-        ours.step()
-        _assert_same(theirs, ours, step)
+        _step_both(theirs, ours, step)
 
 
 def test_roadmap_example():
@@ -165,9 +168,7 @@ def test_roadmap_example():
             angle, dist = rnd.random() * 2.0 * math.pi, rnd.random() * 1e-4
             jitter = (math.cos(angle) * dist, math.sin(angle) * dist)
             _set_pref(theirs, ours, a, (pref[0] + jitter[0], pref[1] + jitter[1]))
-        theirs.do_step()
-        ours.step()
-        _assert_same(theirs, ours, step)
+        _step_both(theirs, ours, step)
 
 
 def _random_polygons(rng: np.random.Generator) -> list[list[tuple[float, float]]]:
@@ -223,9 +224,7 @@ def test_random_scenes_with_walls_and_split_obstacles(seed):
                 ours.agents[a, orca.PX : orca.PY + 1] = xy
                 ours.agents[a, orca.VX : orca.VY + 1] = vel
             _set_pref(theirs, ours, a, tuple(rng.uniform(-2.0, 2.0, 2).tolist()))
-        theirs.do_step()
-        ours.step()
-        _assert_same(theirs, ours, step)
+        _step_both(theirs, ours, step)
 
 
 def _busy_hall(seed: int, n: int = 30) -> orca.Simulator:
