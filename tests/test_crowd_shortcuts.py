@@ -105,6 +105,68 @@ def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_pref
         assert np.array_equal(got, want)
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**16), rate=st.sampled_from([30.0, 80.0]))
+def test_rosters_and_rows_carried_over_arrivals_and_departures_are_those_gathered_afresh(
+    seed: int, rate: float
+) -> None:
+    """Over 30 s of a busy crowd (people arriving, waiting at the door, leaving; pairs among
+    them), every roster built from the last one (`_Roster.of(people, previous)`) equals the one
+    gathered from the people, field by field and byte for byte, and every step's positions and
+    velocities carried over from the step before (`_rows_after`) are the people's own."""
+    crowd = Crowd(
+        Geometry(approach=5.0),
+        FlowConfig(rate_midday=rate, pair_share=0.5),
+        PedestrianParams(),
+        np.random.default_rng(seed),
+        40,
+        "midday",
+    )
+    crowd.populate(0.0, 20)
+    rows_after, carried = crowd._rows_after, []
+
+    def checked(people, pids, xy, vel):  # type: ignore[no-untyped-def]
+        got = rows_after(people, pids, xy, vel)
+        carried.append(len(pids))
+        wanted = (crowd._positions(people), crowd._velocities(people))
+        for have, want in zip(got, wanted, strict=True):
+            assert have.dtype == want.dtype and have.flags.c_contiguous
+            assert have.tobytes() == want.tobytes()
+        return got
+
+    crowd._rows_after = checked  # type: ignore[method-assign]
+    robot, v = np.array([-1.0, -0.5]), np.array([0.3, 0.1])
+    rebuilt = 0
+    for k in range(300):
+        t = k * 0.1
+        before = crowd._last_roster
+        crowd.step(t, _giver(t, robot, v), robot, v)
+        roster = crowd._roster_arrays(list(crowd._people.values()))
+        if roster is before:
+            continue
+        rebuilt += 1
+        fresh = type(roster).of(list(crowd._people.values()))
+        assert roster.pids == fresh.pids and roster.index == fresh.index
+        for name in (
+            "agents",
+            "free_speed",
+            "goals",
+            "partners",
+            "ids",
+            "heights",
+            "shoulder_half",
+            "shoulder_height",
+            "arm_length",
+            "wrist_height",
+            "table",
+        ):
+            a, b = getattr(roster, name), getattr(fresh, name)
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+            assert a.flags.c_contiguous, name
+        robot = robot + v * 0.1
+    assert rebuilt > 20 and any(n > 0 for n in carried)
+
+
 @settings(max_examples=150, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 32))
 def test_numpy_sums_the_middle_axis_in_index_order(seed: int, n: int) -> None:

@@ -118,8 +118,15 @@ class _Roster:
     arm_length: np.ndarray
     wrist_height: np.ndarray
 
+    # Kept to build the next roster from: pid -> row, and the float columns as one table.
+    index: dict[int, int]
+    table: np.ndarray  # (n, 8): _Person.constants, row by row
+
     @classmethod
-    def of(cls, people: list[_Person]) -> _Roster:
+    def of(cls, people: list[_Person], previous: _Roster | None = None) -> _Roster:
+        """The roster of `people`; the rows of those in `previous` (the roster before the
+        last arrivals and departures) are copied from it rather than gathered again (the
+        same floats: a person's constants never change)."""
         n = len(people)
         pids = [p.pid for p in people]
         index = {pid: k for k, pid in enumerate(pids)}
@@ -127,17 +134,32 @@ class _Roster:
         for k, p in enumerate(people):
             if p.partner is not None and p.partner in index:
                 partners[k, index[p.partner]] = True
-        # Every person's constants in one array (one pass over the people, not one per
-        # column); each column copied out whole, C-contiguous as when built one by one.
-        table = np.array([p.constants for p in people], dtype=float).reshape(n, 8)
+        old = {} if previous is None else previous.index
+        rows = [old.get(pid, -1) for pid in pids]
+        fresh = [k for k, r in enumerate(rows) if r < 0]
+        if len(fresh) == n:
+            # Every person's constants in one array (one pass over the people, not one per
+            # column); each column copied out whole, C-contiguous as when built one by one.
+            table = np.array([p.constants for p in people], dtype=float).reshape(n, 8)
+            agents = np.array([p.agent for p in people])
+        else:
+            assert previous is not None
+            src = np.array(rows)
+            table = previous.table[src]
+            agents = previous.agents[src]
+            if fresh:
+                table[fresh] = np.array([people[k].constants for k in fresh], dtype=float)
+                agents[fresh] = [people[k].agent for k in fresh]
         return cls(
             pids,
-            np.array([p.agent for p in people]),
+            agents,
             table[:, 0].copy(),
             table[:, 1:3].copy(),
             partners,
             np.array(pids, dtype=np.int64),
             *(table[:, k].copy() for k in range(3, 8)),
+            index,
+            table,
         )
 
 
@@ -178,6 +200,7 @@ class Crowd:
         self._giver: GiverAppearance | None = None
         self._state: CrowdState | None = None  # see state(); None once the people change
         self._roster: _Roster | None = None  # see _roster_arrays(); None once they change
+        self._last_roster: _Roster | None = None  # the last one built, to build the next from
         # The last step's people (pids), positions and velocities: see _positions_velocities().
         self._moved: tuple[list[int], np.ndarray, np.ndarray] | None = None
         self.log: dict[int, PersonRecord] = {}
@@ -238,10 +261,15 @@ class Crowd:
             return True
         if xy is None:
             xy = self._positions(list(self._people.values()))
-        d = np.linalg.norm(xy[None, :, :] - points[:, None, :], axis=2)
-        return bool(np.all(d >= _SPAWN_CLEARANCE))
+        # The norm of each difference as np.linalg.norm takes it (the root of the sum of the
+        # two squares), one point at a time: no (k, n, 2) array.
+        for px, py in points.tolist():
+            dx, dy = xy[:, 0] - px, xy[:, 1] - py
+            if not np.all(np.sqrt(dx * dx + dy * dy) >= _SPAWN_CLEARANCE):
+                return False
+        return True
 
-    def _spawn_group(self, g: GroupArrival, t: float, starts: np.ndarray) -> None:
+    def _spawn_group(self, g: GroupArrival, t: float, starts: np.ndarray) -> list[_Person]:
         group = self._next_group
         self._next_group += 1
         members = [
@@ -252,8 +280,11 @@ class Crowd:
             a, b = members
             a.partner, b.partner = b.pid, a.pid
             a.mind.record.partner_id, b.mind.record.partner_id = b.pid, a.pid
+        return members
 
-    def _spawn_due(self, t: float) -> None:
+    def _spawn_due(self, t: float, xy: np.ndarray | None = None) -> None:
+        """Let in the groups due by `t` whose way in is clear (`xy`: the positions of
+        everyone in the hall, when the caller has them)."""
         if self._next_arrival is None:
             self._next_arrival = t + (
                 self.rng.exponential(1 / self._rate) if self._rate > 0 else math.inf
@@ -273,17 +304,17 @@ class Crowd:
             return
         # Groups wait at the door while it is crowded or the hall holds `capacity` people.
         waiting: deque[GroupArrival] = deque()
-        xy = None  # everyone's positions, gathered once until someone enters
         while self._queue:
             g = self._queue.popleft()
             if not self._room_for(len(g.traits)):
                 waiting.append(g)
                 continue
-            if xy is None and self._people:
+            if xy is None and self._people:  # everyone's positions, gathered once
                 xy = self._positions(list(self._people.values()))
             if self._clear(g.starts, xy):
-                self._spawn_group(g, t, g.starts)
-                xy = None
+                members = self._spawn_group(g, t, g.starts)
+                if xy is not None:
+                    xy = np.concatenate([xy, self._positions(members)])
             else:
                 waiting.append(g)
         self._queue = waiting
@@ -307,15 +338,16 @@ class Crowd:
             placed += 1
         return placed
 
-    def _despawn(self, t: float, people: list[_Person], xy: np.ndarray) -> None:
-        """Remove those of `people` (at `xy`) who left the walkable area or reached their goal."""
+    def _despawn(self, t: float, people: list[_Person], xy: np.ndarray) -> np.ndarray:
+        """Remove those of `people` (at `xy`) who left the walkable area or reached their goal;
+        returns the positions of those who stay."""
         radius = self.params.locomotion.goal_radius.value
         if not people:
-            return
+            return xy
         out = ~self.geometry.walkable(xy, -0.2)
         to_goal = xy - self._roster_arrays(people).goals
-        arrived = np.hypot(to_goal[:, 0], to_goal[:, 1]) <= radius
-        gone = [p.pid for p, g in zip(people, (out | arrived).tolist(), strict=True) if g]
+        leaving = out | (np.hypot(to_goal[:, 0], to_goal[:, 1]) <= radius)
+        gone = [p.pid for p, g in zip(people, leaving.tolist(), strict=True) if g]
         for pid in gone:
             self._state = self._roster = None
             p = self._people.pop(pid)
@@ -323,14 +355,15 @@ class Crowd:
             self._loco.remove(p.agent)
             if p.partner is not None and p.partner in self._people:
                 self._people[p.partner].partner = None
+        return xy[~leaving] if gone else xy
 
     # -- the 10 Hz step -------------------------------------------------------------------
     def _roster_arrays(self, people: list[_Person]) -> _Roster:
         """The per-person constants the step reads as arrays, rebuilt when the people change."""
         roster = self._roster
         if roster is None or roster.pids != [p.pid for p in people]:
-            roster = _Roster.of(people)
-            self._roster = roster
+            roster = _Roster.of(people, self._last_roster)
+            self._roster = self._last_roster = roster
         return roster
 
     def step(
@@ -349,13 +382,12 @@ class Crowd:
         self._t_step = float(t)
         self._state = None
         self._giver = giver
-        self._despawn(t, people, xy)
-        self._spawn_due(t)
+        self._spawn_due(t, self._despawn(t, people, xy))
         if not self._people:
             return self.state()
-        if list(self._people) != pids:  # someone left or arrived: the arrays are rebuilt
+        if list(self._people) != pids:  # someone left or arrived
             people = list(self._people.values())
-            xy, vel = self._positions(people), self._velocities(people)
+            xy, vel = self._rows_after(people, pids, xy, vel)
         roster = self._roster_arrays(people)
         pp = self.params
         dt = self.dt if t_prev is None else max(t - t_prev, 1e-9)
@@ -430,6 +462,24 @@ class Crowd:
         if moved is not None and moved[0] == pids:
             return moved[1], moved[2]
         return self._positions(people), self._velocities(people)
+
+    def _rows_after(
+        self, people: list[_Person], pids: list[int], xy: np.ndarray, vel: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Everyone's position and velocity (n, 2) after arrivals and departures: the rows of
+        those who were in the hall as `pids` copied from `xy` and `vel` (their p.xy and p.vel),
+        the newcomers' gathered from them."""
+        if not pids:
+            return self._positions(people), self._velocities(people)
+        before = {pid: k for k, pid in enumerate(pids)}
+        rows = [before.get(p.pid, -1) for p in people]
+        src = np.array(rows, dtype=np.intp)
+        out_xy, out_vel = xy[src], vel[src]
+        fresh = [k for k, r in enumerate(rows) if r < 0]
+        if fresh:
+            out_xy[fresh] = self._positions([people[k] for k in fresh])
+            out_vel[fresh] = self._velocities([people[k] for k in fresh])
+        return out_xy, out_vel
 
     @staticmethod
     def _positions(people: list[_Person]) -> np.ndarray:
