@@ -8,8 +8,9 @@ ORCA's kernels are loaded.
 
     python benchmarks/crowd_pair.py BEFORE_TREE AFTER_TREE [--sizes 30,100,300] [--rounds 4]
 
-Per size: ms per 0.1 s step for each checkout, then the line
-`N people: after / before X.XXX`."""
+Per size: ms per 0.1 s step for each checkout, whether the two walked the same crowd bit for
+bit (where everyone ended and every record: a change that keeps the floats must print yes),
+then the line `N people: after / before X.XXX`."""
 
 from __future__ import annotations
 
@@ -18,9 +19,30 @@ import runpy
 from pathlib import Path
 
 _WORKER = r"""
-import json, sys
+import hashlib, json, sys
 sys.path.insert(0, "benchmarks")
 import pedestrians
+
+made = []
+
+
+class Kept(pedestrians.Crowd):  # the crowd a run stepped, to fingerprint afterwards
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        made.append(self)
+
+
+pedestrians.Crowd = Kept
+
+
+def fingerprint(crowd):
+    # Where everyone ended and every record of the run (the behaviour and deflection logs,
+    # decisions and times): the same crowd, bit for bit, prints the same.
+    state = crowd.state()
+    digest = hashlib.sha256(state.xy.tobytes() + state.vel.tobytes())
+    digest.update(repr(sorted(crowd.log.items())).encode())
+    return digest.hexdigest()
+
 
 pedestrians.STEPS = 60
 area = pedestrians._open_area(30)
@@ -30,7 +52,7 @@ for line in sys.stdin:
     n = int(line)
     area = pedestrians._open_area(n)
     ms, _ = pedestrians._bench(area, n, rate=n * 60 / (area.length / 1.3))
-    print(json.dumps(ms), flush=True)
+    print(json.dumps([ms, fingerprint(made.pop())]), flush=True)
 """
 # The workers are started, asked and stopped as benchmarks/trial_pair.py does it.
 _pair = runpy.run_path(str(Path(__file__).with_name("trial_pair.py")))
@@ -47,17 +69,21 @@ def main() -> None:
     sizes = [int(s) for s in args.sizes.split(",")]
     workers = [_pair["start_worker"](tree, _WORKER) for tree in trees]
     best: dict[tuple[int, int], float] = {}
+    prints: dict[tuple[int, int], set[str]] = {}
     try:
         for r in range(args.rounds):
             for n in sizes:
                 for i in (0, 1) if r % 2 == 0 else (1, 0):
-                    ms = _pair["ask"](workers[i], str(n))
+                    ms, digest = _pair["ask"](workers[i], str(n))
                     best[i, n] = min(best.get((i, n), ms), ms)
+                    prints.setdefault((i, n), set()).add(digest)
     finally:
         _pair["stop"](workers)
     for n in sizes:
         before, after = best[0, n], best[1, n]
         print(f"{n} people: before {before:.2f}, after {after:.2f} ms per step")
+        same = prints[0, n] == prints[1, n] and len(prints[0, n]) == 1
+        print(f"{n} people: the same crowd, bit for bit: {'yes' if same else 'NO'}")
         print(f"{n} people: after / before {after / before:.3f}")
 
 

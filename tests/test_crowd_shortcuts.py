@@ -236,3 +236,44 @@ def test_detour_in_plain_floats_is_the_vector_expression(
     g = _giver(0.0, np.array(giver_xy) + u * ahead, np.zeros(2))
     got = crowd._detour(p, side, g)
     assert np.array_equal(got, _detour_on_vectors(p, side, g, crowd.params))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 40),
+    near_switch=st.sampled_from([0.0, 0.5, 1.0]),
+)
+def test_detours_as_arrays_are_each_detour(seed: int, n: int, near_switch: float) -> None:
+    """`_detours` over `n` detouring people equals `_detour` person by person, bit for bit,
+    with a share of them (`near_switch`) placed so that their waypoint lies within a hair of
+    the 0.3 m switch ahead (on either side of it, or on it to the last bits)."""
+    from handing_sim.pedestrians.flows import Traits
+
+    rng = np.random.default_rng(seed)
+    params = PedestrianParams()
+    crowd = Crowd(Geometry(), FlowConfig(), params, np.random.default_rng(0), n, "midday")
+    giver = _giver(0.0, rng.uniform([-6, -4], [6, 4]), np.zeros(2))
+    clearance = (
+        giver.radius
+        + params.obstruction.personal_space.value
+        + params.obstruction.detour_margin.value
+    )
+    sides = rng.choice([-1.0, 1.0], n)
+    for k in range(n):
+        u = rng.normal(size=2)
+        u /= np.hypot(*u)
+        if rng.random() < near_switch:
+            normal = np.array([-u[1], u[0]])
+            gap = 0.3 + rng.choice([0.0, 1e-15, -1e-15, 3e-7, -3e-7, 2e-6, -2e-6])
+            xy = giver.position - sides[k] * normal * clearance - u * gap
+        else:
+            xy = giver.position + rng.uniform(-4, 4, 2)
+        speed = float(rng.uniform(0.5, 2.0))
+        traits = Traits(height=1.7, free_speed=speed, willingness=0.0, hurry=0.0, curiosity=0.0)
+        crowd.add_person(0.0, xy, xy + u * rng.uniform(0.5, 20), traits)
+    people = list(crowd._people.values())
+    roster = crowd._roster_arrays(people)
+    got = crowd._detours(list(range(n)), sides, giver, crowd._positions(people), roster)
+    want = np.array([crowd._detour(p, s, giver) for p, s in zip(people, sides, strict=True)])
+    assert got.tobytes() == want.tobytes()

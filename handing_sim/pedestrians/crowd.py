@@ -35,6 +35,9 @@ from handing_sim.pedestrians.percept import (
 from handing_sim.pedestrians.social import common_focus, look_hazard, seen_standing
 
 _SPAWN_CLEARANCE = 0.6  # m: an entry point must be this clear of others (two body radii + gap)
+# From this many people detouring at once, their preferred velocities are computed as arrays
+# (`Crowd._detours`), below one by one in plain floats (`Crowd._detour`): the same floats.
+_MANY_DETOURS = 6
 
 
 # Reflexive avoidance of the giver is logged while it is within 3 m (a person's collision
@@ -672,29 +675,26 @@ class Crowd:
         from a partner, the speed, and where they walk, from which a detour's shift is read).
         `vel`: the velocities just chosen; `xy` and `prior`: where everyone is and the velocity
         they walked into the step with (the rows of each p.xy and p.vel)."""
-        rows: tuple[list, list, list] | None = None
-        t = float(t)
+        logged = []  # (k, person, mode, following, side) of those acting on a decision
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
-            mode, following, side = intent.mode, False, intent.side
-            if mode is Mode.WALK:
-                leader = self._leader(p)
-                if leader is None:  # walking on, nobody to copy
-                    continue
-                mode, side, following = leader.mind.intent.mode, leader.mind.intent.side, True
-            if rows is None:  # everyone's at once: np.hypot row by row gives the same floats
-                rows = (np.hypot(vel[:, 0], vel[:, 1]).tolist(), xy.tolist(), prior.tolist())
-            speeds, where, before = rows
+            if intent.mode is not Mode.WALK:
+                logged.append((k, p, intent.mode, False, intent.side))
+                continue
+            leader = self._leader(p)
+            if leader is not None:  # walking on, copying a partner who is not
+                logged.append((k, p, leader.mind.intent.mode, True, leader.mind.intent.side))
+        if not logged:
+            return
+        # The logged rows only: np.hypot element by element gives the same floats whichever
+        # rows it is given.
+        which = [entry[0] for entry in logged]
+        speeds = np.hypot(vel[which, 0], vel[which, 1]).tolist()
+        rows = zip(logged, speeds, xy[which].tolist(), prior[which].tolist(), strict=True)
+        t = float(t)
+        for (_, p, mode, following, side), speed, (x, y), (vx, vy) in rows:
             p.mind.record.behaviour_trace.append(
-                BehaviourStep(
-                    t,
-                    mode.value,
-                    following,
-                    speeds[k],
-                    *where[k],
-                    *before[k],
-                    # side +1: the giver passes on my left, so away from it is to my right.
-                    -side,
-                )
+                # side +1: the giver passes on my left, so away from it is to my right.
+                BehaviourStep(t, mode.value, following, speed, x, y, vx, vy, -side)
             )
 
     def _preferred_all(
@@ -710,11 +710,21 @@ class Crowd:
         to_goal = roster.goals - xy
         dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-9)
         pref = to_goal / dist[:, None] * roster.free_speed[:, None]
+        detouring = []
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             # A walker who follows no partner walks straight to the goal: its row already is
             # `_preferred`'s u * v0 (the same floats).
-            if intent.mode is not Mode.WALK or self._leader(p) is not None:
+            if intent.mode is Mode.DETOUR and giver is not None:
+                detouring.append(k)
+            elif intent.mode is not Mode.WALK or self._leader(p) is not None:
                 pref[k] = self._preferred(p, intent, giver)
+        if len(detouring) >= _MANY_DETOURS:
+            assert giver is not None
+            sides = np.array([intents[k].side for k in detouring], dtype=float)
+            pref[detouring] = self._detours(detouring, sides, giver, xy, roster)
+        else:
+            for k in detouring:
+                pref[k] = self._detour(people[k], intents[k].side, giver)  # type: ignore[arg-type]
         return pref
 
     def _preferred(self, p: _Person, intent: Intent, giver: GiverAppearance | None) -> np.ndarray:
@@ -782,6 +792,44 @@ class Crowd:
         d = max(float(np.hypot(dx, dy)), 1e-9)
         v0 = p.traits.free_speed
         return np.array([dx / d * v0, dy / d * v0])
+
+    def _detours(
+        self,
+        which: list[int],
+        sides: np.ndarray,
+        giver: GiverAppearance,
+        xy: np.ndarray,
+        roster: _Roster,
+    ) -> np.ndarray:
+        """`_detour` for the people `which` (rows of `xy` and `roster`, each p.xy and goal)
+        with their `sides`, all at once: the same operations element by element (numpy's
+        hypot is the C library's, as for one pair), so the same floats; where the waypoint's
+        distance ahead lies within `ahead_below`'s margin of the switch, `ahead_below` itself
+        decides."""
+        x, y = xy[which, 0], xy[which, 1]
+        goals = roster.goals[which]
+        tx, ty = goals[:, 0] - x, goals[:, 1] - y
+        length = np.maximum(np.hypot(tx, ty), 1e-9)
+        ux, uy = tx / length, ty / length
+        nx, ny = -uy, ux
+        obstruction = self.params.obstruction
+        clearance = (
+            giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
+        )
+        cx, cy = giver.position.tolist()
+        wx, wy = cx - sides * nx * clearance, cy - sides * ny * clearance
+        along = (wx - x) * ux + (wy - y) * uy
+        below = along < 0.3
+        for k in np.flatnonzero(np.abs(along - 0.3) <= 1e-6).tolist():
+            below[k] = ahead_below(
+                float(wx[k] - x[k]), float(wy[k] - y[k]), float(ux[k]), float(uy[k]), 0.3
+            )
+        wx = np.where(below, wx + ux * 1.0, wx)
+        wy = np.where(below, wy + uy * 1.0, wy)
+        dx, dy = wx - x, wy - y
+        d = np.maximum(np.hypot(dx, dy), 1e-9)
+        v0 = roster.free_speed[which]
+        return np.stack([dx / d * v0, dy / d * v0], axis=1)
 
     def _leader(self, p: _Person) -> _Person | None:
         """The partner `p` copies now (`_follow`): in the hall and not walking on."""
