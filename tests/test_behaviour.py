@@ -403,3 +403,72 @@ def test_an_idle_mind_without_a_percept_is_left_as_it_is(seed: int) -> None:
     assert checked > 1000
     noticed = sum(r.noticed_t is not None for r in crowd.log.values())
     assert noticed > 5  # minds in every state of noticing, understanding and deciding
+
+
+@pytest.mark.parametrize(("seed", "curiosity"), [(3, 0.1), (8, 0.7)])
+def test_a_calm_mind_changes_in_its_update_exactly_when_its_percept_stirs_it(
+    seed: int, curiosity: float
+) -> None:
+    """`Mind.calm` and `stirs` (which the compiled crowd relies on to leave a calm, unstirred
+    mind's percept unbuilt and its update unrun): at every step of a busy hall with a robot
+    that offers flyers, gazes across the hall and says "Please" (and, in one run, among curious
+    walkers, many of whom notice it before they are near enough to stop and watch), every calm
+    mind with the giver in view is updated with its percept on a copy; the copy keeps every
+    attribute, its record and its random state exactly when `stirs` says the percept does not
+    stir it."""
+    import copy
+
+    from handing_sim.core.geometry import Geometry
+    from handing_sim.pedestrians.behaviour import Mode, stirs
+    from handing_sim.pedestrians.crowd import Crowd
+    from handing_sim.pedestrians.flows import FlowConfig
+    from handing_sim.pedestrians.percept import perceive_all, perceive_table_compiled
+
+    flow = FlowConfig(rate_midday=40.0, curiosity_mean=curiosity)
+    crowd = Crowd(Geometry(), flow, P, np.random.default_rng(seed), 40, "midday")
+    crowd.populate(0.0, 12)
+
+    def state(m: Mind) -> dict:
+        return {
+            k: v.bit_generator.state if isinstance(v, np.random.Generator) else repr(v)
+            for k, v in vars(m).items()
+        }
+
+    seen = {True: 0, False: 0}
+    for k in range(300):
+        t = 0.1 * k
+        robot, v = np.array([-3.0 + 0.02 * k, 0.3]), np.array([0.2, 0.0])
+        giver = standing_giver(
+            tuple(robot),
+            t=t,
+            velocity=tuple(v),
+            gaze_at=(-5.0 + 0.05 * k, 2.0 * math.sin(0.1 * k), 0.936 * H),
+            please=tuple(0.1 * j for j in range(0, k + 1, 25)),
+        )
+        people = list(crowd._people.values())
+        minds = [p.mind for p in people]
+        args = (
+            t,
+            crowd._positions(people),
+            crowd._velocities(people),
+            [p.yaw for p in people],
+            [p.body for p in people],
+            [p.traits.free_speed for p in people],
+            [m.last_please for m in minds],
+            giver,
+            P.perception,
+            P.obstruction,
+            [not m.settled for m in minds],
+        )
+        table, percepts = perceive_table_compiled(*args), perceive_all(*args)
+        who = table.who.tolist()
+        walking = np.array([minds[i].intent.mode is Mode.WALK for i in who], dtype=bool)
+        stirred = stirs(table, walking, P).tolist()
+        for i, stirs_it in zip(who, stirred, strict=True):
+            if minds[i].calm:
+                twin = copy.deepcopy(minds[i])
+                twin.update(t, 0.1, percepts[i])
+                assert (state(twin) != state(minds[i])) == stirs_it
+                seen[stirs_it] += 1
+        crowd.step(t, giver, robot, v)
+    assert seen[False] > 250 and seen[True] >= 5, seen

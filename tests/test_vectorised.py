@@ -152,3 +152,54 @@ def test_headings_of_is_heading_of_row_by_row(case: tuple) -> None:
 )
 def test_give_way_pairs_are_the_arrays(seed: int, n: int, spread: float) -> None:
     assert_give_way_pairs_are_the_arrays(seed, n, spread)
+
+
+# Percept fields near the mechanisms' thresholds (gaze at me, Please remembered, the giver
+# ahead, the lateral clearance), exact and signed zeros, never-heard, besides the rest.
+_field = st.one_of(
+    st.floats(-4.0, 4.0, allow_nan=False),
+    st.sampled_from([0.0, -0.0, math.inf, 0.3, 0.35, 0.65, 0.7, 1e-300, -1e-300]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    rows=arrays(np.float64, st.tuples(st.integers(0, 12), st.just(16)), elements=_field),
+    offered=st.booleans(),
+    arm=st.sampled_from([0.0, 0.15, 0.2, 0.4]),
+    giver_radius=st.sampled_from([0.0, 0.3, 0.35]),
+    walking=st.data(),
+)
+def test_offer_cues_forced_detours_and_stirs_are_the_mechanisms_row_by_row(
+    rows: np.ndarray, offered: bool, arm: float, giver_radius: float, walking: st.DataObject
+) -> None:
+    """The array twins of mechanisms b and d (`offer_cues`, `forced_detours`) give, for every
+    row of a percept table, what `offer_cue` and `forced_detour` give for the row's `Percept`
+    (the detour bit for bit), and `stirs` is a cue or, for a walker, a detour of at least
+    `avoid_detour_min`, for a detourer the giver behind."""
+    from handing_sim.pedestrians.behaviour import (
+        forced_detour,
+        forced_detours,
+        offer_cue,
+        offer_cues,
+        stirs,
+    )
+    from handing_sim.pedestrians.percept import PerceptTable
+
+    m = len(rows)
+    table = PerceptTable(1.0, np.arange(m), rows, 0.3, 1.0, arm, offered, giver_radius, True)
+    percepts = table.percepts(m)
+    walks = np.array(walking.draw(st.lists(st.booleans(), min_size=m, max_size=m)), dtype=bool)
+    cues = offer_cues(table, PARAMS.understanding, PARAMS.perception)
+    detours = forced_detours(table, PARAMS.obstruction)
+    stirred = stirs(table, walks, PARAMS)
+    assert cues.shape == detours.shape == stirred.shape == (m,)
+    for k, p in enumerate(percepts):
+        assert p is not None
+        assert bool(cues[k]) == offer_cue(p, PARAMS.understanding, PARAMS.perception)
+        want = forced_detour(p, PARAMS.obstruction)
+        assert struct.pack("<d", detours[k]) == struct.pack("<d", want)
+        moved = (
+            want >= PARAMS.decision.avoid_detour_min.value if walks[k] else p.giver_ahead_m < 0.0
+        )
+        assert bool(stirred[k]) == (bool(cues[k]) or moved)

@@ -39,7 +39,7 @@ from handing_sim.pedestrians.params import (
     PerceptionParams,
     UnderstandingParams,
 )
-from handing_sim.pedestrians.percept import Body, Percept
+from handing_sim.pedestrians.percept import Body, Percept, PerceptTable
 
 
 class Mode(Enum):
@@ -110,6 +110,36 @@ def forced_detour(p: Percept, obstruction: ObstructionParams) -> float:
         return 0.0
     clearance = p.giver_radius_m + obstruction.personal_space.value
     return max(0.0, clearance - abs(p.giver_lateral_m))
+
+
+def offer_cues(
+    table: PerceptTable, understanding: UnderstandingParams, perception: PerceptionParams
+) -> np.ndarray:
+    """`offer_cue` for every row of `table` at once (bool, (m,)): the same comparisons."""
+    arm_out = table.flyer_offered and table.arm_forward_m >= understanding.arm_forward_min.value
+    if not arm_out:
+        return np.zeros(len(table), dtype=bool)
+    gaze = table.column("gaze_angle_rad") <= perception.gaze_at_me_angle.value
+    return gaze | (table.column("since_please_s") <= understanding.please_memory.value)
+
+
+def forced_detours(table: PerceptTable, obstruction: ObstructionParams) -> np.ndarray:
+    """`forced_detour` for every row of `table` at once ((m,) m): the same floats (Python's
+    `max(0.0, x)` is x only where x > 0.0)."""
+    clearance = table.giver_radius_m + obstruction.personal_space.value
+    x = clearance - np.abs(table.column("giver_lateral_m"))
+    behind = (table.column("giver_ahead_m") <= 0.0) | (table.column("closest_approach_s") <= 0.0)
+    return np.where(behind | ~(x > 0.0), 0.0, x)
+
+
+def stirs(table: PerceptTable, walking: np.ndarray, params: PedestrianParams) -> np.ndarray:
+    """Whether each row's percept would change a calm mind (`Mind.calm`; `walking` (m,): the
+    mind walks on, else it detours): an offer cue, or for a walker a forced detour of at least
+    `avoid_detour_min` (mechanism d starts a detour), for a detourer the giver behind it (the
+    detour ends)."""
+    cue = offer_cues(table, params.understanding, params.perception)
+    walker = forced_detours(table, params.obstruction) >= params.decision.avoid_detour_min.value
+    return cue | np.where(walking, walker, table.column("giver_ahead_m") < 0.0)
 
 
 def take_option(p: Percept, body: Body, walk_speed: float, effort: EffortParams) -> TakeOption:
@@ -219,6 +249,27 @@ class Mind:
         without one but taking, watching and detouring, none of which a walker is doing), so
         a crowd may leave it out."""
         return self.intent.mode is Mode.WALK
+
+    @property
+    def calm(self) -> bool:
+        """`update` with a percept that does not stir this mind (`stirs`) changes nothing: it
+        has noticed the giver (no draw), understood no offer and sees no cue pending (nothing
+        to evaluate or time), and walks on without a wish to stop and watch left (mechanism d
+        alone could change that) or detours (until the giver is behind it)."""
+        mode = self.intent.mode
+        if mode is Mode.WALK:
+            if self.wants_watch and not self._watched:
+                return False
+        elif mode is not Mode.DETOUR:
+            return False
+        record = self.record
+        return (
+            record.noticed_t is not None
+            and record.understood_t is None
+            and self._cue_since is None
+            and not self.holding
+            and not self._done
+        )
 
     def hear(self, t_please: float | None) -> None:
         """Remember a 'Please' heard at `t_please` (hearing needs no line of sight)."""

@@ -17,7 +17,7 @@ import numpy as np
 
 from handing_sim.core.geometry import Geometry
 from handing_sim.pedestrians.anticipation import give_way
-from handing_sim.pedestrians.behaviour import Intent, Mind, Mode
+from handing_sim.pedestrians.behaviour import Intent, Mind, Mode, stirs
 from handing_sim.pedestrians.flows import FlowConfig, GroupArrival, Traits, draw_group
 from handing_sim.pedestrians.hall_in_use import WalkedPast
 from handing_sim.pedestrians.locomotion import COMPILED_ABOVE, Locomotion
@@ -30,7 +30,7 @@ from handing_sim.pedestrians.percept import (
     heading_of,
     headings_of,
     perceive_all,
-    perceive_all_compiled,
+    perceive_table_compiled,
 )
 from handing_sim.pedestrians.social import common_focus, look_hazard, seen_standing
 
@@ -88,8 +88,8 @@ class _Person:
 
     @cached_property
     def constants(self) -> tuple[float, ...]:
-        """The columns of `_Roster` that hold floats, in its fields' order (a person's goal,
-        traits and body never change)."""
+        """The columns of `_Roster` that hold floats, in its fields' order, then what the
+        compiled percepts read of the body (a person's goal, traits and body never change)."""
         body, (gx, gy) = self.body, self.goal.tolist()
         return (
             self.traits.free_speed,
@@ -100,6 +100,8 @@ class _Person:
             body.shoulder_height,
             body.arm_length,
             body.wrist_height,
+            body.eye_height,
+            body.comfortable_height,
         )
 
 
@@ -123,7 +125,12 @@ class _Roster:
 
     # Kept to build the next roster from: pid -> row, and the float columns as one table.
     index: dict[int, int]
-    table: np.ndarray  # (n, 8): _Person.constants, row by row
+    table: np.ndarray  # (n, 10): _Person.constants, row by row
+
+    @cached_property
+    def bodies(self) -> np.ndarray:
+        """Every body as `percept.body_columns` has it (n, 4), for the compiled percepts."""
+        return np.ascontiguousarray(self.table[:, [8, 4, 5, 9]])
 
     @classmethod
     def of(cls, people: list[_Person], previous: _Roster | None = None) -> _Roster:
@@ -143,7 +150,7 @@ class _Roster:
         if len(fresh) == n:
             # Every person's constants in one array (one pass over the people, not one per
             # column); each column copied out whole, C-contiguous as when built one by one.
-            table = np.array([p.constants for p in people], dtype=float).reshape(n, 8)
+            table = np.array([p.constants for p in people], dtype=float).reshape(n, 10)
             agents = np.array([p.agent for p in people])
         else:
             assert previous is not None
@@ -399,27 +406,7 @@ class Crowd:
         if giver is not None:
             if t_prev is not None:
                 self._hear(t_prev, t, xy, minds, giver)
-            # A mind that holds a flyer or gave up keeps its intent (Mind.update): no percept.
-            active = [not m.settled for m in minds]
-            perceive = perceive_all_compiled if self._loco.compiled else perceive_all
-            percepts = perceive(
-                t,
-                xy,
-                vel,
-                yaw.tolist(),
-                [p.body for p in people],
-                [p.traits.free_speed for p in people],
-                [m.last_please for m in minds],
-                giver,
-                pp.perception,
-                pp.obstruction,
-                active,
-            )
-            # A walker who sees no giver changes nothing in `Mind.update` (Mind.idle): skipped.
-            intents = [
-                m.intent if not go or (percept is None and m.idle) else m.update(t, dt, percept)
-                for m, percept, go in zip(minds, percepts, active, strict=True)
-            ]
+            intents = self._decide(t, dt, people, minds, xy, vel, yaw, giver, roster)
         else:
             intents = [m.intent for m in minds]
         if pp.social.enabled.value:
@@ -453,6 +440,70 @@ class Crowd:
         self._state = self._state_of(people, xy, new)
         self._moved = (roster.pids, xy, new)
         return self._state
+
+    def _decide(
+        self,
+        t: float,
+        dt: float,
+        people: list[_Person],
+        minds: list[Mind],
+        xy: np.ndarray,
+        vel: np.ndarray,
+        yaw: np.ndarray,
+        giver: GiverAppearance,
+        roster: _Roster,
+    ) -> list[Intent]:
+        """Everyone's intent after perceiving `giver`: `Mind.update` with the percept, for
+        those whose update can change something."""
+        pp = self.params
+        # A mind that holds a flyer or gave up keeps its intent (Mind.update): no percept.
+        active = [not m.settled for m in minds]
+        heard = [m.last_please for m in minds]
+        if not self._loco.compiled:
+            percepts = perceive_all(
+                t,
+                xy,
+                vel,
+                yaw.tolist(),
+                [p.body for p in people],
+                [p.traits.free_speed for p in people],
+                heard,
+                giver,
+                pp.perception,
+                pp.obstruction,
+                active,
+            )
+        else:
+            # The bodies and walking speeds as the roster holds them (the same floats).
+            table = perceive_table_compiled(
+                t,
+                xy,
+                vel,
+                yaw,
+                roster.bodies,
+                roster.free_speed,
+                heard,
+                giver,
+                pp.perception,
+                pp.obstruction,
+                active,
+            )
+            who = table.who.tolist()
+            calm = np.array([minds[k].calm for k in who], dtype=bool)
+            skip = None
+            if calm.any():
+                # A calm mind whose percept does not stir it changes nothing in its update:
+                # neither is built nor run (the arrays decide for all, `stirs`).
+                walking = np.array([minds[k].intent.mode is Mode.WALK for k in who], dtype=bool)
+                skip = calm & ~stirs(table, walking, pp)
+                for k in table.who[skip].tolist():
+                    active[k] = False
+            percepts = table.percepts(len(xy), skip)
+        # A walker who sees no giver changes nothing in `Mind.update` (Mind.idle): skipped.
+        return [
+            m.intent if not go or (percept is None and m.idle) else m.update(t, dt, percept)
+            for m, percept, go in zip(minds, percepts, active, strict=True)
+        ]
 
     def _positions_velocities(
         self, people: list[_Person], pids: list[int]

@@ -376,28 +376,128 @@ def perceive_all(
     return out
 
 
-def perceive_all_compiled(
+# The columns of `PerceptTable.rows`: the fields of `Percept` that differ from one onlooker
+# to the next, in the order of `Percept`'s fields.
+ROW_FIELDS = (
+    "distance_m",
+    "bearing_rad",
+    "my_speed_mps",
+    "closing_speed_mps",
+    "giver_approach_mps",
+    "time_to_reach_s",
+    "gaze_angle_rad",
+    "closest_approach_m",
+    "closest_approach_s",
+    "giver_ahead_m",
+    "giver_lateral_m",
+    "flyer_ahead_m",
+    "flyer_lateral_m",
+    "flyer_height_rel_m",
+    "flyer_distance_m",
+    "since_please_s",
+)
+_COLUMN = {name: k for k, name in enumerate(ROW_FIELDS)}
+
+
+@dataclass(frozen=True, eq=False)
+class PerceptTable:
+    """The percepts of the people `who` (indices into the crowd's arrays, those with the
+    giver in view and range) as a struct of arrays: `rows` (m, 16) holds the fields that differ
+    from one onlooker to the next (`ROW_FIELDS`), the rest are the giver's, the same for all.
+    A mechanism over arrays reads a field as a column (`column`); `percepts` builds the
+    `Percept`s of the rows wanted, the same values as `perceive_all`'s."""
+
+    t: float
+    who: np.ndarray  # (m,) int
+    rows: np.ndarray  # (m, 16)
+    giver_speed_mps: float
+    flyer_height_m: float
+    arm_forward_m: float
+    flyer_offered: bool
+    giver_radius_m: float
+    giver_is_robot: bool
+
+    def __len__(self) -> int:
+        return len(self.who)
+
+    def column(self, name: str) -> np.ndarray:
+        """The field `name` (one of ROW_FIELDS) of every row."""
+        return self.rows[:, _COLUMN[name]]
+
+    def percepts(self, n: int, skip: np.ndarray | None = None) -> list[Percept | None]:
+        """Everyone's percept (n people): None for those out of view and range, and for the
+        rows of `who` that `skip` (m,) marks."""
+        out: list[Percept | None] = [None] * n
+        if not len(self.who):
+            return out
+        who, rows = self.who, self.rows
+        if skip is not None:
+            keep = ~skip
+            who, rows = who[keep], rows[keep]
+        t, giver_speed, fz = self.t, self.giver_speed_mps, self.flyer_height_m
+        arm_forward, offered = self.arm_forward_m, self.flyer_offered
+        giver_radius, is_robot = self.giver_radius_m, self.giver_is_robot
+        for k, (d, b, ms, cl, ap, ttr, ga, c, ts, ru, lat, fa, fl, fzc, fd, since) in zip(
+            who.tolist(), rows.tolist(), strict=True
+        ):
+            out[k] = Percept(
+                t,
+                d,
+                b,
+                ms,
+                giver_speed,
+                cl,
+                ap,
+                ttr,
+                ga,
+                c,
+                ts,
+                ru,
+                lat,
+                fa,
+                fl,
+                fz,
+                fzc,
+                fd,
+                arm_forward,
+                offered,
+                since,
+                giver_radius,
+                is_robot,
+            )
+        return out
+
+
+def body_columns(bodies: list[Body]) -> np.ndarray:
+    """What `perceive_table_compiled` reads of each body (n, 4): eye height, shoulder
+    half-breadth, shoulder height, comfortable height."""
+    return np.array(
+        [(b.eye_height, b.shoulder_half, b.shoulder_height, b.comfortable_height) for b in bodies],
+        dtype=float,
+    ).reshape(len(bodies), 4)
+
+
+def perceive_table_compiled(
     t: float,
     xy: np.ndarray,
     velocity: np.ndarray,
-    yaw: list[float],
-    bodies: list[Body],
-    walk_speed: list[float],
+    yaw: list[float] | np.ndarray,
+    bodies: list[Body] | np.ndarray,
+    walk_speed: list[float] | np.ndarray,
     last_please: list[float | None],
     giver: GiverAppearance,
     perception: PerceptionParams,
     obstruction: ObstructionParams,
     wanted: list[bool] | None = None,
-) -> list[Percept | None]:
-    """`perceive_all` with its arithmetic in one compiled call (`percept_compiled.fields`), so
-    the same percepts: for a crowd on the compiled ORCA, where numba is loaded anyway."""
+) -> PerceptTable:
+    """`perceive_all`'s percepts as a table, their arithmetic in one compiled call
+    (`percept_compiled.fields`), so the same values: for a crowd on the compiled ORCA, where
+    numba is loaded anyway. `bodies` may be given as their `body_columns`, and `yaw` and
+    `walk_speed` as arrays."""
     from handing_sim.pedestrians.percept_compiled import fields
 
     n = len(xy)
-    body = np.array(
-        [(b.eye_height, b.shoulder_half, b.shoulder_height, b.comfortable_height) for b in bodies],
-        dtype=float,
-    ).reshape(n, 4)
+    body = bodies if isinstance(bodies, np.ndarray) else body_columns(bodies)
     heard = np.array([math.nan if h is None else h for h in last_please], dtype=float)
     described = np.concatenate(
         [
@@ -413,9 +513,9 @@ def perceive_all_compiled(
         float(t),
         np.ascontiguousarray(xy, dtype=float),
         np.ascontiguousarray(velocity, dtype=float),
-        np.array(yaw, dtype=float),
-        body,
-        np.array(walk_speed, dtype=float),
+        np.ascontiguousarray(yaw, dtype=float),
+        np.ascontiguousarray(body, dtype=float),
+        np.ascontiguousarray(walk_speed, dtype=float),
         heard,
         np.ones(n, dtype=np.bool_) if wanted is None else np.array(wanted, dtype=np.bool_),
         described,
@@ -423,37 +523,36 @@ def perceive_all_compiled(
         perception.fov_half_angle.value,
         obstruction.horizon.value,
     )
-    out: list[Percept | None] = [None] * n
-    giver_speed, arm_forward = giver.speed, float(giver.hand_forward_m)
-    offered, giver_radius = bool(giver.flyer_in_hand), float(giver.radius)
-    is_robot = bool(giver.is_robot)
-    fz = float(giver.flyer_position[2])
-    for k, (d, b, ms, cl, ap, ttr, ga, c, ts, ru, lat, fa, fl, fzc, fd, since) in zip(
-        who.tolist(), rows.tolist(), strict=True
-    ):
-        out[k] = Percept(
-            t,
-            d,
-            b,
-            ms,
-            giver_speed,
-            cl,
-            ap,
-            ttr,
-            ga,
-            c,
-            ts,
-            ru,
-            lat,
-            fa,
-            fl,
-            fz,
-            fzc,
-            fd,
-            arm_forward,
-            offered,
-            since,
-            giver_radius,
-            is_robot,
-        )
-    return out
+    return PerceptTable(
+        float(t),
+        np.asarray(who),
+        rows,
+        giver.speed,
+        float(giver.flyer_position[2]),
+        float(giver.hand_forward_m),
+        bool(giver.flyer_in_hand),
+        float(giver.radius),
+        bool(giver.is_robot),
+    )
+
+
+def perceive_all_compiled(
+    t: float,
+    xy: np.ndarray,
+    velocity: np.ndarray,
+    yaw: list[float],
+    bodies: list[Body],
+    walk_speed: list[float],
+    last_please: list[float | None],
+    giver: GiverAppearance,
+    perception: PerceptionParams,
+    obstruction: ObstructionParams,
+    wanted: list[bool] | None = None,
+) -> list[Percept | None]:
+    """`perceive_all` with its arithmetic in one compiled call (`perceive_table_compiled`), so
+    the same percepts."""
+    table = perceive_table_compiled(
+        t, xy, velocity, yaw, bodies, walk_speed, last_please, giver, perception, obstruction,
+        wanted,
+    )  # fmt: skip
+    return table.percepts(len(xy))

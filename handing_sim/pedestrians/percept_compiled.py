@@ -15,26 +15,6 @@ import math
 import numpy as np
 from numba import njit
 
-# Columns of `fields`' rows, the Percept fields they fill.
-FIELDS = (
-    "distance_m",
-    "bearing_rad",
-    "my_speed_mps",
-    "closing_speed_mps",
-    "giver_approach_mps",
-    "time_to_reach_s",
-    "gaze_angle_rad",
-    "closest_approach_m",
-    "closest_approach_s",
-    "giver_ahead_m",
-    "giver_lateral_m",
-    "flyer_ahead_m",
-    "flyer_lateral_m",
-    "flyer_height_rel_m",
-    "flyer_distance_m",
-    "since_please_s",
-)
-
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def fields(
@@ -52,10 +32,10 @@ def fields(
     horizon: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(who, rows): the indices of the people who see the giver and their percepts' computed
-    fields (len(who), len(FIELDS)). `body` (n, 4): eye height, shoulder half-breadth, shoulder
-    height, comfortable height; `heard`: when each last heard "Please" (NaN: never);
-    `giver`: position (2), velocity (2), head position (3), gaze direction (3), flyer position
-    (3), gaze norm."""
+    fields (len(who), len(percept.ROW_FIELDS)), in that order. `body` (n, 4): eye height,
+    shoulder half-breadth, shoulder height, comfortable height; `heard`: when each last heard
+    "Please" (NaN: never); `giver`: position (2), velocity (2), head position (3), gaze
+    direction (3), flyer position (3), gaze norm."""
     n = len(xy)
     gpx, gpy, gvx, gvy = giver[0], giver[1], giver[2], giver[3]
     hx, hy, hz = giver[4], giver[5], giver[6]
