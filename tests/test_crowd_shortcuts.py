@@ -63,6 +63,22 @@ def _giver(t: float, xy: np.ndarray, v: np.ndarray) -> GiverAppearance:
     )  # fmt: skip
 
 
+def _crowd_past_a_robot(
+    seed: int, rate: float, pair_share: float, capacity: int, placed: int
+) -> Crowd:
+    """A crowd in a hall with 5 m walkways, `placed` people in it at the start."""
+    crowd = Crowd(
+        Geometry(approach=5.0),
+        FlowConfig(rate_midday=rate, pair_share=pair_share),
+        PedestrianParams(),
+        np.random.default_rng(seed),
+        capacity,
+        "midday",
+    )
+    crowd.populate(0.0, placed)
+    return crowd
+
+
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**16), rate=st.sampled_from([20.0, 40.0, 60.0]))
 def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_preferred(
@@ -71,15 +87,7 @@ def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_pref
     """Over 20 s of a crowd walking past a robot (pairs among them): each step's state equals
     the state built afresh from the people, and every row of the preferred velocities equals
     `_preferred` for that person (those walking on alone were left out of the loop)."""
-    crowd = Crowd(
-        Geometry(approach=5.0),
-        FlowConfig(rate_midday=rate, pair_share=0.6),
-        PedestrianParams(),
-        np.random.default_rng(seed),
-        30,
-        "midday",
-    )
-    crowd.populate(0.0, 6)
+    crowd = _crowd_past_a_robot(seed, rate, pair_share=0.6, capacity=30, placed=6)
     seen: list[tuple[np.ndarray, np.ndarray]] = []
     preferred_all = crowd._preferred_all
 
@@ -114,15 +122,7 @@ def test_rosters_and_rows_carried_over_arrivals_and_departures_are_those_gathere
     them), every roster built from the last one (`_Roster.of(people, previous)`) equals the one
     gathered from the people, field by field and byte for byte, and every step's positions and
     velocities carried over from the step before (`_rows_after`) are the people's own."""
-    crowd = Crowd(
-        Geometry(approach=5.0),
-        FlowConfig(rate_midday=rate, pair_share=0.5),
-        PedestrianParams(),
-        np.random.default_rng(seed),
-        40,
-        "midday",
-    )
-    crowd.populate(0.0, 20)
+    crowd = _crowd_past_a_robot(seed, rate, pair_share=0.5, capacity=40, placed=20)
     rows_after, carried = crowd._rows_after, []
 
     def checked(people, pids, xy, vel):  # type: ignore[no-untyped-def]

@@ -19,11 +19,12 @@ from handing_sim.pedestrians.params import PedestrianParams
 from handing_sim.pedestrians.percept import (
     Body,
     GiverAppearance,
+    body_columns,
     heading_of,
     headings_of,
     perceive,
     perceive_all,
-    perceive_all_compiled,
+    perceive_table_compiled,
 )
 
 PARAMS = PedestrianParams()
@@ -117,14 +118,21 @@ def _exact(percept: object) -> tuple:
 @given(scenes(), st.sampled_from([0.5, 12.25]))
 def test_compiled_percepts_are_perceive_alls(scene: tuple, t: float) -> None:
     """The compiled percepts (numba, for a crowd on the compiled ORCA) are perceive_all's, every
-    field's bytes and type, people out of view or not wanted included."""
+    field's bytes and type, people out of view or not wanted included, with the bodies, facings
+    and speeds given as lists or (as a compiled crowd's roster holds them) as arrays."""
     xy, vel, yaw, heights, pleases, wanted, giver = scene
     bodies = [Body.from_height(float(h), PARAMS.body) for h in heights]
     speeds = [1.0 + 0.1 * k for k in range(len(xy))]
-    args = (t, xy, vel, yaw.tolist(), bodies, speeds, pleases, giver)
     rest = (PARAMS.perception, PARAMS.obstruction, wanted)
-    got, expected = perceive_all_compiled(*args, *rest), perceive_all(*args, *rest)
-    assert [_exact(p) for p in got] == [_exact(p) for p in expected]
+    expected = perceive_all(t, xy, vel, yaw.tolist(), bodies, speeds, pleases, giver, *rest)
+    for table in (
+        perceive_table_compiled(t, xy, vel, yaw.tolist(), bodies, speeds, pleases, giver, *rest),
+        perceive_table_compiled(
+            t, xy, vel, yaw, body_columns(bodies), np.array(speeds), pleases, giver, *rest
+        ),
+    ):
+        got = table.percepts(len(xy))
+        assert [_exact(p) for p in got] == [_exact(p) for p in expected]
 
 
 @settings(max_examples=200, deadline=None)

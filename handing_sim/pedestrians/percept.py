@@ -534,25 +534,3 @@ def perceive_table_compiled(
         float(giver.radius),
         bool(giver.is_robot),
     )
-
-
-def perceive_all_compiled(
-    t: float,
-    xy: np.ndarray,
-    velocity: np.ndarray,
-    yaw: list[float],
-    bodies: list[Body],
-    walk_speed: list[float],
-    last_please: list[float | None],
-    giver: GiverAppearance,
-    perception: PerceptionParams,
-    obstruction: ObstructionParams,
-    wanted: list[bool] | None = None,
-) -> list[Percept | None]:
-    """`perceive_all` with its arithmetic in one compiled call (`perceive_table_compiled`), so
-    the same percepts."""
-    table = perceive_table_compiled(
-        t, xy, velocity, yaw, bodies, walk_speed, last_please, giver, perception, obstruction,
-        wanted,
-    )  # fmt: skip
-    return table.percepts(len(xy))
