@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from handing_sim.core.geometry import Geometry
+from handing_sim.pedestrians import social_compiled
 from handing_sim.pedestrians.anticipation import (
     _give_way_arrays,
     _give_way_compiled,
@@ -206,6 +207,13 @@ def test_seen_standing_is_the_all_pairs_matrix_on_the_standing_columns(
     assert np.array_equal(standing, np.flatnonzero(speed < params.standing_speed.value))
     assert np.array_equal(seen, full[np.ix_(viewers, standing)])
     assert not full[:, speed >= params.standing_speed.value].any()
+    # The compiled crowd's twin (social_compiled.seen_standing): the same standing, the same
+    # matrix.
+    twin = social_compiled.seen_standing(
+        xy, speed, heading, viewers, params.standing_speed.value, params.range.value, math.cos(FOV)
+    )
+    assert np.array_equal(twin[0], standing)
+    assert twin[1].shape == seen.shape and np.array_equal(twin[1], seen)
 
 
 def _built_by_dataclasses(cls: type, *args: object) -> object:

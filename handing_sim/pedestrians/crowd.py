@@ -590,7 +590,20 @@ class Crowd:
         facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
         fov = self.params.perception.fov_half_angle.value
-        them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
+        if self._loco.compiled:
+            from handing_sim.pedestrians import social_compiled
+
+            them, seen = social_compiled.seen_standing(
+                xy,
+                speed,
+                heading,
+                np.array(walkers, dtype=np.int64),
+                sp.standing_speed.value,
+                sp.range.value,
+                math.cos(fov),
+            )
+        else:
+            them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
         keyed = [
             (k, row.tobytes(), row)
             for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True)
@@ -598,11 +611,16 @@ class Crowd:
         ]
         # Walkers who see the same standing people see the same focus: each set's once.
         focus = self._foci({key: row for _, key, row in keyed}, them, xy, facing)
-        for k, key, _ in keyed:
-            n, point = focus[key]
+        # Each set's chance of stopping within dt, once: its walkers draw against the same one.
+        chance = {}
+        for key, (n, _) in focus.items():
             h = look_hazard(n, sp)
+            chance[key] = 1.0 - math.exp(-h * dt) if h > 0.0 else None
+        for k, key, _ in keyed:
+            p_stop = chance[key]
             mind = people[k].mind
-            if h > 0.0 and mind.rng.random() < 1.0 - math.exp(-h * dt):
+            if p_stop is not None and mind.rng.random() < p_stop:
+                point = focus[key][1]
                 intents[k] = mind.look(t, point, float(mind.rng.exponential(sp.look_mean.value)))
 
     def _foci(

@@ -27,11 +27,15 @@ _MARGIN = 1e-9
 @njit(cache=True, nogil=True, error_model="numpy")
 def _sums(members, offsets, points, facing):
     """Per set: the normal matrix `a` (4: a00 a01 a10 a11), `b` (2), the closed-form smaller
-    eigenvalue of `a`, the sum of the facings (2) and the mean of the points (2)."""
+    eigenvalue of `a`, the sum of the facings (2) and the mean of the points (2), whether the
+    closed form puts the lines of sight below the parallel threshold, and whether it lies too
+    near the threshold to decide (`_MARGIN`)."""
     k_sets = len(offsets) - 1
     a = np.zeros((k_sets, 4))
     b = np.zeros((k_sets, 2))
     lam = np.zeros(k_sets)
+    parallel = np.zeros(k_sets, dtype=np.bool_)
+    unsure = np.zeros(k_sets, dtype=np.bool_)
     fsum = np.zeros((k_sets, 2))
     pmean = np.zeros((k_sets, 2))
     for s in range(k_sets):
@@ -63,7 +67,39 @@ def _sums(members, offsets, points, facing):
         lam[s] = 0.5 * (a00 + a11) - math.sqrt(half * half + a01 * a01)
         fsum[s, 0], fsum[s, 1] = f0s, f1s
         pmean[s, 0], pmean[s, 1] = p0s / m, p1s / m
-    return a, b, lam, fsum, pmean
+        bound = _PARALLEL * m
+        parallel[s] = lam[s] < bound
+        unsure[s] = abs(lam[s] - bound) <= _MARGIN * max(float(m), 1.0)
+    return a, b, fsum, pmean, parallel, unsure
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _finish(members, offsets, points, facing, parallel, q, fsum, pmean, cos_tolerance):
+    """Per set, from the points `q` solved for (rows of sets not `parallel`): its count and
+    point as `common_focus` returns them (a parallel set's point far along its lookers' mean
+    facing, a lone looker's along its line of sight, lookers facing every which way none)."""
+    k_sets = len(offsets) - 1
+    size = np.zeros(k_sets)
+    for s in range(k_sets):
+        size[s] = np.hypot(fsum[s, 0], fsum[s, 1])
+        if parallel[s]:
+            d = size[s] if size[s] > 0.0 else 1.0
+            q[s, 0] = pmean[s, 0] + fsum[s, 0] / d * FAR
+            q[s, 1] = pmean[s, 1] + fsum[s, 1] / d * FAR
+    counts = _counts(members, offsets, points, facing, q, cos_tolerance)
+    point = np.empty((k_sets, 2))
+    for s in range(k_sets):
+        first = members[offsets[s]]
+        if offsets[s + 1] - offsets[s] == 1:
+            counts[s] = 1
+            point[s, 0] = points[first, 0] + facing[first, 0] * SINGLE
+            point[s, 1] = points[first, 1] + facing[first, 1] * SINGLE
+        elif parallel[s] and size[s] < 1e-9:
+            counts[s] = 0
+            point[s, 0], point[s, 1] = pmean[s, 0], pmean[s, 1]
+        else:
+            point[s, 0], point[s, 1] = q[s, 0], q[s, 1]
+    return counts, point
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -93,31 +129,44 @@ def common_foci(
 ) -> list[tuple[int, np.ndarray]]:
     """`common_focus(points[set], facing[set], tolerance)` for every set, the sets given as
     the rows `members[offsets[s]:offsets[s + 1]]` of `points` and `facing` (each non-empty)."""
-    sizes = np.diff(offsets)
-    a, b, lam, fsum, pmean = _sums(members, offsets, points, facing)
-    a = a.reshape(-1, 2, 2)
-    bound = _PARALLEL * sizes
-    parallel = lam < bound
-    unsure = np.abs(lam - bound) <= _MARGIN * np.maximum(sizes, 1.0)
+    a, b, fsum, pmean, parallel, unsure = _sums(members, offsets, points, facing)
     if unsure.any():
-        parallel[unsure] = np.linalg.eigvalsh(a[unsure])[:, 0] < bound[unsure]
-    q = np.empty((len(sizes), 2))
+        sizes = np.diff(offsets)[unsure]
+        a_unsure = a[unsure].reshape(-1, 2, 2)
+        parallel[unsure] = np.linalg.eigvalsh(a_unsure)[:, 0] < _PARALLEL * sizes
+    q = np.empty((len(offsets) - 1, 2))
     solve = ~parallel
     if solve.any():
-        q[solve] = np.linalg.solve(a[solve], b[solve][:, :, None])[:, :, 0]
-    size = np.hypot(fsum[:, 0], fsum[:, 1])
-    q[parallel] = (pmean + fsum / np.where(size > 0.0, size, 1.0)[:, None] * FAR)[parallel]
-    counts = _counts(members, offsets, points, facing, q, math.cos(tolerance)).tolist()
-    firsts = members[offsets[:-1]]
-    # Single lookers, and lookers facing every which way (no common point), as common_focus.
-    single = points[firsts] + facing[firsts] * SINGLE
-    nowhere = (parallel & (size < 1e-9)).tolist()
-    out = []
-    for s, m in enumerate(sizes.tolist()):
-        if m == 1:
-            out.append((1, single[s]))
-        elif nowhere[s]:
-            out.append((0, pmean[s]))
-        else:
-            out.append((counts[s], q[s]))
-    return out
+        q[solve] = np.linalg.solve(a[solve].reshape(-1, 2, 2), b[solve][:, :, None])[:, :, 0]
+    counts, point = _finish(
+        members, offsets, points, facing, parallel, q, fsum, pmean, math.cos(tolerance)
+    )
+    return list(zip(counts.tolist(), point, strict=True))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def seen_standing(xy, speed, heading, viewers, standing_speed, reach, cos_fov):
+    """`social.seen_standing` in one compiled call: (standing, seen), the same comparisons of
+    the same floats (each difference, its length through the C library's hypot as numpy's,
+    the dot product x + y as numpy sums a 2-vector's products, Python's `max`)."""
+    n = len(xy)
+    count = 0
+    for k in range(n):
+        if speed[k] < standing_speed:
+            count += 1
+    standing = np.empty(count, dtype=np.int64)
+    count = 0
+    for k in range(n):
+        if speed[k] < standing_speed:
+            standing[count] = k
+            count += 1
+    seen = np.zeros((len(viewers), count), dtype=np.bool_)
+    for r in range(len(viewers)):
+        v = viewers[r]
+        for c in range(count):
+            s = standing[c]
+            dx, dy = xy[s, 0] - xy[v, 0], xy[s, 1] - xy[v, 1]
+            dist = np.hypot(dx, dy)
+            cos_b = (dx * heading[v, 0] + dy * heading[v, 1]) / max(dist, 1e-9)
+            seen[r, c] = dist <= reach and dist > 1e-9 and cos_b >= cos_fov
+    return standing, seen
