@@ -109,6 +109,7 @@ def test_a_pair_exactly_at_the_range_anticipates_and_one_a_hair_beyond_does_not(
         args = (xy, vel, vel, heading, none, FOV, params)
         got = _give_way_neighbours(*args)
         assert _same_bytes(got, _give_way_arrays(*args))
+        assert _same_bytes(_give_way_compiled(*args), got)  # its grid too
         assert (got is not None) == expect_conflict
         if got is not None:
             assert got[0, 0] < 0.0 and got[1, 0] > 0.0  # both ease off: the first slows most

@@ -250,17 +250,15 @@ def _give_way_compiled(
     fov_half_angle: float,
     params: AnticipationParams,
 ) -> np.ndarray | None:
-    """`_give_way_neighbours` with its pass over the pairs in one compiled call
-    (`anticipation_compiled.corrections`), so the same floats."""
+    """`_give_way_neighbours` with the search for the pairs within range and the pass over them
+    in one compiled call (`anticipation_compiled.corrections`), so the same floats."""
     from handing_sim.pedestrians.anticipation_compiled import corrections
 
-    pairs = _candidate_pairs(xy, vel, pref, params)
-    if pairs is None:
+    walkers = np.flatnonzero(_walking(vel, pref, params))
+    if len(walkers) < 2:
         return None
-    i, j = pairs
     any_conflict, delta = corrections(
-        i,
-        j,
+        walkers.astype(np.int64),
         xy,
         vel,
         pref,
