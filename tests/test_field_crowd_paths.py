@@ -123,24 +123,28 @@ def _offsets(most: int) -> st.SearchStrategy[list]:
     return st.lists(st.tuples(coordinate, coordinate), min_size=0, max_size=most)
 
 
+def _placed_and_near(robot: tuple, offsets: list) -> tuple[np.ndarray, list[bool]]:
+    """People at `offsets` from the robot (n, 2), and whether each is within range of it as
+    row_norms puts it."""
+    rxy = np.array(robot)
+    xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
+    return xy, (row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE).tolist()
+
+
 @settings(max_examples=300, deadline=None)
 @given(robot=_ROBOT, offsets=_offsets(12))
 def test_near_robot_in_plain_floats_is_row_norms(robot: tuple, offsets: list) -> None:
     """Also on the range's edge (offsets of exactly 3 m and one float either side)."""
-    rxy = np.array(robot)
-    xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
-    want = row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE
-    assert near_robot(xy.tolist(), *robot) == want.tolist()
+    xy, want = _placed_and_near(robot, offsets)
+    assert near_robot(xy.tolist(), *robot) == want
 
 
 @settings(max_examples=200, deadline=None)
 @given(robot=_ROBOT, offsets=_offsets(60))
 def test_within_range_is_row_norms_for_few_and_many(robot: tuple, offsets: list) -> None:
     """Plain floats for a few people, numpy beyond 24: row_norms' answer either way."""
-    rxy = np.array(robot)
-    xy = rxy + np.array(offsets, dtype=float).reshape(len(offsets), 2)
-    want = row_norms(xy - rxy[None], axis=1) <= DEFLECTION_RANGE
-    assert within_range(xy, *robot) == want.tolist()
+    xy, want = _placed_and_near(robot, offsets)
+    assert within_range(xy, *robot) == want
 
 
 @settings(max_examples=500, deadline=None)

@@ -229,13 +229,19 @@ def _give_way_neighbours(
     return row_sums(i, j, _corrections(r, mpd, tau, roles, heading[i], params), n)
 
 
+def _walkers(vel: np.ndarray, pref: np.ndarray, params: AnticipationParams) -> np.ndarray | None:
+    """The indices of the walkers (`_walking`), or None with fewer than two: nobody to pass."""
+    walkers = np.flatnonzero(_walking(vel, pref, params))
+    return walkers if len(walkers) >= 2 else None
+
+
 def _candidate_pairs(
     xy: np.ndarray, vel: np.ndarray, pref: np.ndarray, params: AnticipationParams
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The ordered pairs (i, j) of walkers within about `range` of each other (a k-d tree's
     candidates: the caller tests the distance itself), or None with fewer than two walkers."""
-    walkers = np.flatnonzero(_walking(vel, pref, params))
-    if len(walkers) < 2:
+    walkers = _walkers(vel, pref, params)
+    if walkers is None:
         return None
     i, j = pairs_within(xy[walkers], params.range.value)
     return walkers[i], walkers[j]
@@ -254,8 +260,8 @@ def _give_way_compiled(
     in one compiled call (`anticipation_compiled.corrections`), so the same floats."""
     from handing_sim.pedestrians.anticipation_compiled import corrections
 
-    walkers = np.flatnonzero(_walking(vel, pref, params))
-    if len(walkers) < 2:
+    walkers = _walkers(vel, pref, params)
+    if walkers is None:
         return None
     any_conflict, delta = corrections(
         walkers.astype(np.int64),

@@ -70,6 +70,14 @@ def within_range(xy: np.ndarray, rx: float, ry: float) -> list[bool]:
     return (np.sqrt(dx * dx + dy * dy) <= DEFLECTION_RANGE).tolist()
 
 
+def _carried_rows(before: dict[int, int], pids: list[int]) -> tuple[np.ndarray, list[int]]:
+    """For the people `pids` now, the row each held before (`before`: pid -> row), -1 for a
+    newcomer, and the positions of the newcomers: what a table of the people before gives
+    the table of the people now, the newcomers' rows to be filled in."""
+    rows = [before.get(pid, -1) for pid in pids]
+    return np.array(rows, dtype=np.intp), [k for k, r in enumerate(rows) if r < 0]
+
+
 @dataclass
 class _Person:
     pid: int
@@ -144,9 +152,7 @@ class _Roster:
         for k, p in enumerate(people):
             if p.partner is not None and p.partner in index:
                 partners[k, index[p.partner]] = True
-        old = {} if previous is None else previous.index
-        rows = [old.get(pid, -1) for pid in pids]
-        fresh = [k for k, r in enumerate(rows) if r < 0]
+        src, fresh = _carried_rows({} if previous is None else previous.index, pids)
         if len(fresh) == n:
             # Every person's constants in one array (one pass over the people, not one per
             # column); each column copied out whole, C-contiguous as when built one by one.
@@ -154,7 +160,6 @@ class _Roster:
             agents = np.array([p.agent for p in people])
         else:
             assert previous is not None
-            src = np.array(rows)
             table = previous.table[src]
             agents = previous.agents[src]
             if fresh:
@@ -525,11 +530,8 @@ class Crowd:
         the newcomers' gathered from them."""
         if not pids:
             return self._positions(people), self._velocities(people)
-        before = {pid: k for k, pid in enumerate(pids)}
-        rows = [before.get(p.pid, -1) for p in people]
-        src = np.array(rows, dtype=np.intp)
+        src, fresh = _carried_rows({pid: k for k, pid in enumerate(pids)}, [p.pid for p in people])
         out_xy, out_vel = xy[src], vel[src]
-        fresh = [k for k, r in enumerate(rows) if r < 0]
         if fresh:
             out_xy[fresh] = self._positions([people[k] for k in fresh])
             out_vel[fresh] = self._velocities([people[k] for k in fresh])
@@ -849,10 +851,7 @@ class Crowd:
         length = max(float(np.hypot(tx, ty)), 1e-9)
         ux, uy = tx / length, ty / length
         nx, ny = -uy, ux  # to the left of the way to the goal
-        obstruction = self.params.obstruction
-        clearance = (
-            giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
-        )
+        clearance = self._detour_clearance(giver)
         cx, cy = giver.position.tolist()
         wx, wy = cx - side * nx * clearance, cy - side * ny * clearance
         if ahead_below(wx - x, wy - y, ux, uy, 0.3):
@@ -861,6 +860,11 @@ class Crowd:
         d = max(float(np.hypot(dx, dy)), 1e-9)
         v0 = p.traits.free_speed
         return np.array([dx / d * v0, dy / d * v0])
+
+    def _detour_clearance(self, giver: GiverAppearance) -> float:
+        """How far beside the giver's centre a detour's waypoint lies (m)."""
+        obstruction = self.params.obstruction
+        return giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
 
     def _detours(
         self,
@@ -881,10 +885,7 @@ class Crowd:
         length = np.maximum(np.hypot(tx, ty), 1e-9)
         ux, uy = tx / length, ty / length
         nx, ny = -uy, ux
-        obstruction = self.params.obstruction
-        clearance = (
-            giver.radius + obstruction.personal_space.value + obstruction.detour_margin.value
-        )
+        clearance = self._detour_clearance(giver)
         cx, cy = giver.position.tolist()
         wx, wy = cx - sides * nx * clearance, cy - sides * ny * clearance
         along = (wx - x) * ux + (wy - y) * uy
