@@ -8,6 +8,11 @@ trial by trial, and test:
 - the pedestrians' walking speed and path deviation over all people filmed: two-sample KS;
 - Holm's correction across the family of difference tests, and across the two TOSTs.
 
+It also reports, outside the verdict, the coder's agreement with the ground truth (Cohen's
+kappa) in each version over the paired trials, with a paired bootstrap interval of the
+difference, and over the regression batch's trials: tests/test_regression.py asks for 0.8
+there, on one sample, which a change that keeps the model can miss by chance (docs/testing.md).
+
     python benchmarks/equivalence.py --old REF --trials 1000 --out DIR [--new REF] [--seed 2013]
 
 `--old`/`--new` name git revisions (the new default: the working tree); each is checked out
@@ -33,10 +38,15 @@ from statsmodels.stats.contingency_tables import mcnemar
 from statsmodels.stats.multitest import multipletests
 from statsmodels.stats.weightstats import ttost_paired
 
+from handing_sim.analysis.stats import cohen_kappa
 from handing_sim.core.reactions import REACTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 MARGIN = 0.07  # points of success ratio, each condition
+# tests/regression.py's batch: the first 500 trials of each condition at seed 2013, on which the
+# regression guard requires the coder's kappa to be at least 0.8.
+REGRESSION_TRIALS, REGRESSION_SEED, KAPPA_FLOOR = 500, 2013, 0.8
+BOOTSTRAP = 2000  # resamples of the paired trials for the kappa difference's interval
 
 
 def run_version(rev: str | None, out: Path, trials: int, seed: int, workers: int) -> Path:
@@ -116,6 +126,46 @@ def walker_measures(folder: Path, keys: list[tuple[str, int]]) -> tuple[np.ndarr
     return np.asarray(speeds), np.asarray(deviations)
 
 
+def _kappa(rows: list[dict]) -> float:
+    return cohen_kappa([r["reaction"] for r in rows], [r["reaction_truth"] for r in rows])
+
+
+def coder_agreement(
+    a: dict[tuple[str, int], dict], b: dict[tuple[str, int], dict], keys: list
+) -> list[str]:
+    """The coder's agreement with the ground-truth decisions (Cohen's kappa) in each version,
+    over the paired trials both coded, with a paired bootstrap interval for the difference; and
+    over the regression batch's trials, where tests/test_regression.py asks for 0.8. Reported,
+    not tested: the family above is the issue's, and the regression guard applies its floor."""
+    coded = [k for k in keys if a[k].get("reaction_truth") and b[k].get("reaction_truth")]
+    if not coded:
+        return []
+    old = [a[k] for k in coded]
+    new = [b[k] for k in coded]
+    k_old, k_new = _kappa(old), _kappa(new)
+    rng = np.random.default_rng(0)
+    diffs = []
+    for _ in range(BOOTSTRAP):
+        pick = rng.integers(0, len(coded), len(coded))
+        diffs.append(_kappa([new[i] for i in pick]) - _kappa([old[i] for i in pick]))
+    lo, hi = np.percentile(diffs, [2.5, 97.5])
+    lines = [
+        f"coder kappa (not part of the verdict): old {k_old:.3f}, new {k_new:.3f} over "
+        f"{len(coded)} paired coded trials; new - old {k_new - k_old:+.3f} (paired bootstrap "
+        f"95% {lo:+.3f} to {hi:+.3f})"
+    ]
+    batch = [k for k in coded if k[1] < REGRESSION_TRIALS]
+    rest = [k for k in coded if k[1] >= REGRESSION_TRIALS]
+    if batch and rest:
+        lines.append(
+            f"  on the regression batch's trials (0-{REGRESSION_TRIALS - 1}; its floor "
+            f"{KAPPA_FLOOR} at seed {REGRESSION_SEED}): old {_kappa([a[k] for k in batch]):.3f}, "
+            f"new {_kappa([b[k] for k in batch]):.3f}; on the others: old "
+            f"{_kappa([a[k] for k in rest]):.3f}, new {_kappa([b[k] for k in rest]):.3f}"
+        )
+    return lines
+
+
 def compare(old: Path, new: Path) -> dict:
     a, b = records(old), records(new)
     keys = sorted(set(a) & set(b))
@@ -163,6 +213,7 @@ def compare(old: Path, new: Path) -> dict:
                     p,
                 )
             )
+    lines.extend(coder_agreement(a, b, keys))
     reject, p_holm, _, _ = multipletests([p for _, p in tests], method="holm")
     eq_reject, eq_holm, _, _ = multipletests([t[2] for t in tost], method="holm")
     lines.append(f"equivalence (TOST, margin +-{MARGIN:.2f}, Holm over {len(tost)}):")

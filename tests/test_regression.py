@@ -10,7 +10,7 @@ sampling error (Jeffreys intervals combined by MOVER, tests/bands.py).
 
 What the bands detect there: at 500 + 500 trials a condition's success ratio that moved by 8.2
 points or more from the baseline's fails its 99% band (7.0 points for a ratio near 0.2; at the
-baseline's own ratios, proposed 271/496 and frontal 167/500, 8.3 and 8.0 points, recorded as
+baseline's own ratios, proposed 266/495 and frontal 231/500, 8.3 and 8.2 points, recorded as
 `detectable_shift` and recomputed by a test below), and so does a difference between the
 conditions that moved by 11.3 points or more. Smaller moves pass there; on the baseline's
 platform every move fails. Off it, a batch of the unchanged model trips some band in about 4%
