@@ -7,12 +7,12 @@ baseline with the same bands tests/test_regression.py applies off the baseline's
 
 Prints the shifted ratio, its move from the baseline, the detectable shift, and the check's
 verdict; exits 1 if the shifted model passes the band check (the guard would be blind to it).
-About 4.5 minutes on an idle 2-core machine (500 trials). The shipped model's side is the
+About 3.4 minutes on this 2-core machine (500 trials). The shipped model's side is the
 regression test itself, which passes the same check.
 
-Measured: --beta0 1.5 moves proposed from the baseline's 271/496 to 224/496 (-9.5 points; the
-bands detect 8.3) and fails the band; --beta0 1.0 gives 191/496 (-16.1 points) and fails;
---beta0 2.0 gives 250/496 (-4.2 points) and passes, as a move below the detectable shift must
+Measured: --beta0 1.5 moves proposed from the baseline's 266/495 to 223/495 (-8.7 points; the
+bands detect 8.3) and fails the band; --beta0 1.0 gives 193/495 (-14.7 points) and fails;
+--beta0 2.0 gives 246/495 (-4.0 points) and passes, as a move below the detectable shift must
 off the baseline's platform (on it, the records' hash fails it)."""
 
 from __future__ import annotations

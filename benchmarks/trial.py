@@ -228,26 +228,37 @@ def shared_pairs(
     """The same trials as an experiment runs them: both conditions of a trial back to back,
     the second starting from the first's warm-up and pick-up (trial.PrefixCache; the records
     are the same), against each trial on its own, without the stopwatches, alternating, each
-    trial's pair followed by its physics.py floor. The floor is the bare physics of every
-    condition's robot time, so the shared pick-up's physics, run once, counts twice there."""
+    trial's pair followed by its physics.py floor. Each way runs on a world of its own, which
+    has run one other trial first (as a batch worker's has, after its first): a world that ran
+    the same trial before would replay from its memo the steps it remembers (World.advance_alone)
+    and flatter the second run. The floor is the bare physics of every condition's robot time,
+    so the shared pick-up's physics, run once, counts twice there. `world`: the stopwatched
+    trials' world, whose kind both are."""
     walls = {"alone": 0.0, "shared": 0.0, "hall": 0.0}
     cache = PrefixCache()
+    worlds = {}
+    for mode in ("alone", "shared"):
+        worlds[mode] = World(loaded.scenario.hall, n_pedestrians=world.n_pedestrians)
+        for cond in ("proposed", "frontal"):  # a trial none of the measured ones is
+            run_trial(loaded.scenario, cond, trials, 1, world=worlds[mode])
     for k in range(trials):
         sim = 0.0
         for mode, prefixes in (("alone", None), ("shared", cache)):
             for cond in ("proposed", "frontal"):
                 t0 = time.perf_counter()
-                record, _ = run_trial(loaded.scenario, cond, k, 1, world=world, prefixes=prefixes)
+                record, _ = run_trial(
+                    loaded.scenario, cond, k, 1, world=worlds[mode], prefixes=prefixes
+                )
                 walls[mode] += time.perf_counter() - t0
                 sim += record["robot_time_s"] / 2
         walls["hall"] += hall_physics(sim, loaded, world.dt)
     alone, shared, hall = walls["alone"], walls["shared"], walls["hall"]
     print(
-        f"the same {2 * trials} trials without stopwatches: {alone:.2f} s wall alone, "
-        f"{shared:.2f} s as pairs sharing their warm-up and pick-up ({cache.hits} shared, "
-        f"{1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s per wall s; over "
-        f"benchmarks/physics.py's hall taken beside them ({hall:.2f} s): {alone / hall:.2f}x "
-        f"alone, {shared / hall:.2f}x shared"
+        f"the same {2 * trials} trials without stopwatches, each way on a world of its own: "
+        f"{alone:.2f} s wall alone, {shared:.2f} s as pairs sharing their warm-up and pick-up "
+        f"({cache.hits} shared, {1 - shared / alone:.0%} less); {solo['sim'] / shared:.1f} sim s "
+        f"per wall s; over benchmarks/physics.py's hall taken beside them ({hall:.2f} s): "
+        f"{alone / hall:.2f}x alone, {shared / hall:.2f}x shared"
     )
 
 
