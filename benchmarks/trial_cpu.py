@@ -6,8 +6,8 @@ and compare the minima.
 
     python benchmarks/trial_cpu.py [--trials 6] [--parts] [--shared]
 
-`--trials` k runs trials 0..k-1 of both conditions (after one trial to warm the caches), on one
-world, as benchmarks/trial.py does. `--parts` also times the stepper's per-step parts (each
+`--trials` k runs trials 0..k-1 of both conditions (after trial k to warm the caches), on one
+world. `--parts` also times the stepper's per-step parts (each
 wrapper costs about 1 us a call, so the total grows a little). `--shared` lets the two
 conditions of a trial share its warm-up and pick-up (trial.PrefixCache), as an experiment runs
 them; compare it with a run without it. The last line is always
@@ -58,7 +58,9 @@ def main() -> None:
 
     loaded = scenario.load()
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
-    run_trial(loaded.scenario, "proposed", 0, 1, world=world)  # caches warm
+    # Caches warm on a trial not measured: a world that ran a trial replays from its memo the
+    # steps it remembers when it runs the same trial again (World.advance_alone).
+    run_trial(loaded.scenario, "proposed", args.trials, 1, world=world)
     mj_step, appearance = mujoco.mj_step, trial_module.giver_appearance
     # Some control steps run their physics steps in one rollout call (World.advance_scripted):
     # mj_step's loop, with each step's inputs set; timed as mj_step.

@@ -7,7 +7,7 @@ in turn, the order swapped every trial, so both see the same load.
     python benchmarks/trial_pair.py BEFORE_TREE AFTER_TREE [--trials 12] [--scenario PATH]
 
 Trials 0..k-1 of every condition of the scenario (default the field experiment; the human
-givers' trials with `--scenario scenarios/giver_study.toml`), after one to warm the caches, on
+givers' trials with `--scenario scenarios/giver_study.toml`), after trial k to warm the caches, on
 one world per worker. Per checkout: the trials' CPU seconds, those of their physics (mj_step
 calls and the rollout calls that run some control steps' physics steps in one go) and the
 rest; then the line
@@ -51,7 +51,9 @@ mujoco.mj_step, mujoco.rollout.Rollout.rollout = timed_step, timed_rollout
 loaded = scenario.load(sys.argv[1] or None)
 sc = loaded.scenario
 world = World(sc.hall, n_pedestrians=sc.trial.pedestrian_slots, scene=sc.scenario.scene)
-run_trial(sc, sc.experiment.conditions[0], 0, 1, world=world)  # caches warm
+# Caches warm on a trial not measured (argv[2]): a world that ran a trial replays from its memo
+# the steps it remembers when it runs the same trial again.
+run_trial(sc, sc.experiment.conditions[0], int(sys.argv[2]), 1, world=world)
 print("ready", flush=True)
 for line in sys.stdin:
     trial, condition = line.split()
@@ -104,7 +106,7 @@ def main() -> None:
     args = parser.parse_args()
     trees = [args.before.resolve(), args.after.resolve()]
     scenario_path = str(Path(args.scenario).resolve()) if args.scenario else ""
-    workers = [start_worker(tree, _WORKER, scenario_path) for tree in trees]
+    workers = [start_worker(tree, _WORKER, scenario_path, str(args.trials)) for tree in trees]
     from handing_sim.sim import scenario
 
     conditions = scenario.load(scenario_path or None).scenario.experiment.conditions
