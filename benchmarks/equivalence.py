@@ -38,8 +38,8 @@ from statsmodels.stats.contingency_tables import mcnemar
 from statsmodels.stats.multitest import multipletests
 from statsmodels.stats.weightstats import ttost_paired
 
-from handing_sim.analysis.stats import cohen_kappa
 from handing_sim.core.reactions import REACTIONS
+from handing_sim.studies.experiment import coder_kappa
 
 ROOT = Path(__file__).resolve().parents[1]
 MARGIN = 0.07  # points of success ratio, each condition
@@ -126,10 +126,6 @@ def walker_measures(folder: Path, keys: list[tuple[str, int]]) -> tuple[np.ndarr
     return np.asarray(speeds), np.asarray(deviations)
 
 
-def _kappa(rows: list[dict]) -> float:
-    return cohen_kappa([r["reaction"] for r in rows], [r["reaction_truth"] for r in rows])
-
-
 def coder_agreement(
     a: dict[tuple[str, int], dict], b: dict[tuple[str, int], dict], keys: list
 ) -> list[str]:
@@ -142,12 +138,12 @@ def coder_agreement(
         return []
     old = [a[k] for k in coded]
     new = [b[k] for k in coded]
-    k_old, k_new = _kappa(old), _kappa(new)
+    k_old, k_new = coder_kappa(old), coder_kappa(new)
     rng = np.random.default_rng(0)
     diffs = []
     for _ in range(BOOTSTRAP):
         pick = rng.integers(0, len(coded), len(coded))
-        diffs.append(_kappa([new[i] for i in pick]) - _kappa([old[i] for i in pick]))
+        diffs.append(coder_kappa([new[i] for i in pick]) - coder_kappa([old[i] for i in pick]))
     lo, hi = np.percentile(diffs, [2.5, 97.5])
     lines = [
         f"coder kappa (not part of the verdict): old {k_old:.3f}, new {k_new:.3f} over "
@@ -157,11 +153,12 @@ def coder_agreement(
     batch = [k for k in coded if k[1] < REGRESSION_TRIALS]
     rest = [k for k in coded if k[1] >= REGRESSION_TRIALS]
     if batch and rest:
+        on_batch = [coder_kappa([v[k] for k in batch]) for v in (a, b)]
+        on_rest = [coder_kappa([v[k] for k in rest]) for v in (a, b)]
         lines.append(
             f"  on the regression batch's trials (0-{REGRESSION_TRIALS - 1}; its floor "
-            f"{KAPPA_FLOOR} at seed {REGRESSION_SEED}): old {_kappa([a[k] for k in batch]):.3f}, "
-            f"new {_kappa([b[k] for k in batch]):.3f}; on the others: old "
-            f"{_kappa([a[k] for k in rest]):.3f}, new {_kappa([b[k] for k in rest]):.3f}"
+            f"{KAPPA_FLOOR} at seed {REGRESSION_SEED}): old {on_batch[0]:.3f}, new "
+            f"{on_batch[1]:.3f}; on the others: old {on_rest[0]:.3f}, new {on_rest[1]:.3f}"
         )
     return lines
 

@@ -18,14 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from handing_sim.analysis.stats import cohen_kappa
+from handing_sim.studies.experiment import coder_kappa
 
 FLOOR = 0.8  # tests/test_regression.py
-
-
-def kappa(rows: list[dict]) -> float:
-    coded = [r for r in rows if r.get("status") == "ok" and r.get("reaction_truth")]
-    return cohen_kappa([r["reaction"] for r in coded], [r["reaction_truth"] for r in coded])
 
 
 def main() -> None:
@@ -46,17 +41,21 @@ def main() -> None:
     n = min(len(v) for v in by.values())
     print(
         f"{args.folder}: {n} trials per condition ({', '.join(conditions)}), "
-        f"kappa {kappa(rows):.3f}"
+        f"kappa {coder_kappa(rows):.3f}"
     )
     blocks = [
-        kappa([r for c in conditions for r in by[c] if start <= r["trial"] < start + args.block])
+        coder_kappa(
+            [r for c in conditions for r in by[c] if start <= r["trial"] < start + args.block]
+        )
         for start in range(0, n - args.block + 1, args.block)
     ]
     print(f"blocks of {args.block} trials per condition: " + ", ".join(f"{k:.3f}" for k in blocks))
     rng = np.random.default_rng(args.seed)
     draws = np.array(
         [
-            kappa([by[c][i] for c in conditions for i in rng.integers(0, len(by[c]), args.batch)])
+            coder_kappa(
+                [by[c][i] for c in conditions for i in rng.integers(0, len(by[c]), args.batch)]
+            )
             for _ in range(args.draws)
         ]
     )

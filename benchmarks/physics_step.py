@@ -26,13 +26,17 @@ import mujoco
 import numpy as np
 
 from handing_sim.core.paths import assets_dir
+from handing_sim.robot.base import BaseLimits
 from handing_sim.robot.command import RobotCommand
 from handing_sim.sim.stepper import Stepper
+from handing_sim.sim.trial import CONTROL_DT
 from handing_sim.sim.world import World
 
 SHIPPED = "0.005:8"
 REFERENCE = (0.002, 8.0)  # the converged physics of the shipped servo
-A_LIMIT, ALPHA_LIMIT = 0.6 * 1.05, 30 * 1.05  # m/s^2, deg/s^2: tests/test_robot_base.py
+LIMITS = BaseLimits()
+# m/s^2, deg/s^2: the 5% over the paper's limits that tests/test_robot_base.py allows.
+A_LIMIT, ALPHA_LIMIT = LIMITS.a_max * 1.05, math.degrees(LIMITS.alpha_max) * 1.05
 WINDOW = 0.25  # s
 # The scripted drive: (seconds, command), from (-4, -2) facing +x.
 DRIVE = (
@@ -93,7 +97,7 @@ def ramps(world: World) -> tuple[float, float, float]:
         out.append(((log[w:, column + 1] - log[:-w, column + 1]) / WINDOW).max())
         if column == 0:
             middle = (log[:, 0] > 0.5) & (log[:, 0] < 1.0)
-            out.append(float(np.mean(log[middle, 1] - 0.6 * log[middle, 0])))
+            out.append(float(np.mean(log[middle, 1] - LIMITS.a_max * log[middle, 0])))
     return out[0], out[1], math.degrees(out[2])
 
 
@@ -101,11 +105,11 @@ def drive(world: World) -> list[tuple[float, float, float]]:
     """The robot's pose at the end of each segment of DRIVE, control step by control step."""
     world.reset(robot_pose=(-4.0, -2.0, 0.0))
     robot = Stepper(world)
-    n = max(1, round(0.1 / world.dt))
+    n = max(1, round(CONTROL_DT / world.dt))
     poses = []
     for seconds, cmd in DRIVE:
         robot.actuators.apply(cmd)
-        for _ in range(round(seconds / 0.1)):
+        for _ in range(round(seconds / CONTROL_DT)):
             robot.drive(n)
         poses.append(tuple(float(v) for v in world.robot_pose()))
     return poses

@@ -90,6 +90,18 @@ def condition_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def coded_trials(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The trial records that both the coder and the ground-truth decisions labelled."""
+    return [r for r in rows if r.get("status") == Status.OK and r.get("reaction_truth")]
+
+
+def coder_kappa(rows: Sequence[dict[str, Any]]) -> float:
+    """Cohen's kappa between the coder's reactions and the ground-truth decisions over the
+    records of `rows` both labelled (nan when there are none): the summary's `coder_kappa`."""
+    coded = coded_trials(rows)
+    return cohen_kappa([r["reaction"] for r in coded], [r["reaction_truth"] for r in coded])
+
+
 def summarize(
     rows: Sequence[dict[str, Any]],
     conditions: Sequence[str],
@@ -111,9 +123,8 @@ def summarize(
             a["reactions"][av], a["trials"], b["reactions"][av], b["trials"]
         ).as_dict()
         summary["tested"] = list(conditions[:2])
-    coded = [r for r in rows if r.get("status") == Status.OK and r.get("reaction_truth")]
-    kappa = cohen_kappa([r["reaction"] for r in coded], [r["reaction_truth"] for r in coded])
-    summary["coder_kappa"] = kappa if coded else None
+    coded = coded_trials(rows)
+    summary["coder_kappa"] = coder_kappa(coded) if coded else None
     summary["coder_agreement"] = (
         sum(r["reaction"] == r["reaction_truth"] for r in coded) / len(coded) if coded else None
     )
