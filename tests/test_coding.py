@@ -94,6 +94,25 @@ def test_walking_back_a_step_is_a_reversal():
     assert coded.reaction is Reaction.AVOIDED
 
 
+def test_a_detour_begun_in_the_first_second_is_measured_from_the_line_before_it():
+    # Giving way 0.35 m from 0.6 s after the robot picked the person: the walking line is the
+    # first half second's, so the whole shift counts (a line judged over the first second
+    # would lean 0.07 m into the detour and leave 0.28 m, under the threshold).
+    t, xy = walk([(0.6, 1.3, 0.0), (2.0, 1.3, -0.175), (7.0, 1.3, 0.0)])
+    coded = coding.code(observe(t, xy))
+    assert coded.avoid_shift_m == pytest.approx(0.35, abs=0.02)
+    assert coded.reaction is Reaction.AVOIDED
+
+
+def test_turning_round_toward_the_robot_is_not_avoiding_it():
+    # A taker who walked past the robot, reached too late and turned back toward it without
+    # getting the flyer, and stood there: a reversal, but toward the robot, not out of its way.
+    t, xy = walk([(8.5, 1.0, 0.0), (1.5, -0.4, 0.0), (3.0, 0.0, 0.0)])
+    coded = coding.code(observe(t, xy, arm_from=7.0))
+    assert coded.turn_rad > coding.REVERSAL
+    assert coded.reaction is Reaction.STOPPED_AND_OBSERVED
+
+
 def test_stopped_and_received():
     t, xy = walk([(5.0, 1.3, 0.0), (2.0, 0.0, 0.0), (4.0, 1.3, 0.0)])
     assert coding.code(observe(t, xy, handover=6.5)).reaction is Reaction.STOPPED_AND_RECEIVED

@@ -60,8 +60,11 @@ ARM_VISIBLE = 0.1
 # no definition cleanly; a slowed non-receiver is one.
 SPEED_CHANGE = 0.2
 # The coder looks at the approach from when the robot picked the target, and judges the walking
-# line from the first second of that window, before the person could react to an offer.
-BASELINE_WINDOW = 1.0  # s
+# line from the first half second of that window (about one step): before the person could
+# react to an offer, and before most of a detour begun on seeing the robot bends the line. A
+# person who notices the robot may start to give way within the first second, so a line judged
+# over a whole second already leans into the detour and hides part of its shift.
+BASELINE_WINDOW = 0.5  # s
 # After walking past the robot, one more second of path is judged (a step or two).
 PASS_MARGIN = 1.0  # s
 # A stop counts toward "stopped and received" when it ended within 3 s before the handover.
@@ -185,6 +188,14 @@ def code(obs: Observation) -> Coding:
         dirs = steps[moving] / np.linalg.norm(steps[moving], axis=1, keepdims=True)
         turns[moving] = np.arccos(np.clip(dirs @ u, -1.0, 1.0))
     turn = float(turns.max(initial=0.0))
+    # A reversal that avoids the robot takes the person away from it; one toward it (a taker
+    # who walked past the flyer and turns round for it) is not avoiding.
+    if len(steps):
+        rel = path[:-lag] - rxy[:end][:-lag]
+        away = np.einsum("ij,ij->i", steps, rel) > 0.0
+        turn_away = float(turns[away].max(initial=0.0))
+    else:
+        turn_away = 0.0
 
     # The arm as the video shows it: when it started extending (None: it never did).
     arm = obs.arm_extension[sel]
@@ -239,7 +250,7 @@ def code(obs: Observation) -> Coding:
         stopped = bool(near_stops)
         # A visible move out of the robot's way is avoiding, even with a halt while giving way;
         # a stop without it is stopping to look.
-        if avoid_shift >= AVOID_SHIFT or turn > REVERSAL:
+        if avoid_shift >= AVOID_SHIFT or turn_away > REVERSAL:
             reaction = Reaction.AVOIDED
         elif stopped:
             reaction = Reaction.STOPPED_AND_OBSERVED
