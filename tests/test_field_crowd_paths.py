@@ -35,6 +35,20 @@ def test_the_last_steps_arrays_are_those_gathered_from_the_people(seed: int, rat
     """Over 15 s of arrivals, departures and pairs walking past a robot: at every step's start
     the arrays the step reads equal everyone's p.xy and p.vel gathered afresh, and the last
     step's arrays are taken exactly while the same people are in the hall."""
+    reused, rebuilt, _, _ = _walk_past_a_robot(seed, rate)
+    assert reused > 0 and rebuilt > 0
+
+
+def test_a_behaviour_step_logs_away_from_where_the_giver_is_now() -> None:
+    # The same walk, at a seed where people act on decisions: the check inside ran.
+    _, _, steps, sided = _walk_past_a_robot(0, 30.0)
+    assert steps > 0 and sided > 0
+
+
+def _walk_past_a_robot(seed: int, rate: float) -> tuple[int, int, int, int]:
+    """15 s of a crowd past a robot driving by, checking every step's arrays and behaviour
+    log; how often the last step's arrays were reused and rebuilt, how many behaviour steps
+    were logged, and of those how many had a walking direction to judge "away" by."""
     crowd = Crowd(
         Geometry(approach=5.0),
         FlowConfig(rate_midday=rate, pair_share=0.6),
@@ -44,7 +58,7 @@ def test_the_last_steps_arrays_are_those_gathered_from_the_people(seed: int, rat
         "midday",
     )
     crowd.populate(0.0, 3)
-    reused = rebuilt = steps = 0
+    reused = rebuilt = steps = sided = 0
     robot, v = np.array([-1.0, -0.5]), np.array([0.4, 0.1])
     for k in range(150):
         people, pids = list(crowd._people.values()), list(crowd._people)
@@ -70,9 +84,16 @@ def test_the_last_steps_arrays_are_those_gathered_from_the_people(seed: int, rat
                 assert (step.t, step.x, step.y) == (t, *p.xy.tolist())
                 assert [step.prior_vx, step.prior_vy] == prior[p.pid]
                 assert step.speed == float(np.hypot(*p.vel))
+                # "Away" is the side of the walking direction the giver (standing at the
+                # robot's position) is not on now, hand-computed from the cross product.
+                vx, vy = prior[p.pid]
+                cross = vx * (robot[1] - step.y) - vy * (robot[0] - step.x)
+                if vx * vx + vy * vy >= 0.01 and cross != 0.0:
+                    assert step.away_left == (-1.0 if cross > 0.0 else 1.0)
+                    sided += 1
                 steps += 1
         robot = robot + v * 0.1
-    assert reused > 0 and rebuilt > 0
+    return reused, rebuilt, steps, sided
 
 
 def test_a_state_makes_every_array_read_only() -> None:

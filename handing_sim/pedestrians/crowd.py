@@ -762,10 +762,19 @@ class Crowd:
         speeds = np.hypot(vel[which, 0], vel[which, 1]).tolist()
         rows = zip(logged, speeds, xy[which].tolist(), prior[which].tolist(), strict=True)
         t = float(t)
+        giver = self._giver
+        gx, gy = giver.position.tolist() if giver is not None else (0.0, 0.0)
         for (_, p, mode, following, side), speed, (x, y), (vx, vy) in rows:
+            # Away from the giver is the side of my walking direction it is not on now: the
+            # side the person goes round it as walked, which is the decided side (`side` +1:
+            # the giver passes on my left) unless the giver moved across the path or the walk
+            # was pushed round its other side. Standing (under 0.1 m/s), there is no walking
+            # direction to judge it by.
+            cross = vx * (gy - y) - vy * (gx - x)
+            moving = giver is not None and vx * vx + vy * vy >= 0.01 and cross != 0.0
+            away = (-1.0 if cross > 0.0 else 1.0) if moving else -side
             p.mind.record.behaviour_trace.append(
-                # side +1: the giver passes on my left, so away from it is to my right.
-                BehaviourStep(t, mode.value, following, speed, x, y, vx, vy, -side)
+                BehaviourStep(t, mode.value, following, speed, x, y, vx, vy, away)
             )
 
     def _preferred_all(
