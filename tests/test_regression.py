@@ -14,7 +14,7 @@ baseline's own ratios, proposed 266/495 and frontal 231/500, 8.3 and 8.2 points,
 `detectable_shift` and recomputed by a test below), and so does a difference between the
 conditions that moved by 11.3 points or more. Smaller moves pass there; on the baseline's
 platform every move fails. Off it, a batch of the unchanged model trips some band in about 4%
-of runs, and falls under the coder's kappa floor of 0.8 in about 1% (docs/testing.md). The
+of runs, and falls under the coder's kappa floor of 0.8 rarely (docs/testing.md). The
 simulation is free to disagree with the paper's prediction: the test compares the simulation
 with itself, never with the paper."""
 
