@@ -190,12 +190,9 @@ def code(obs: Observation) -> Coding:
     turn = float(turns.max(initial=0.0))
     # A reversal that avoids the robot takes the person away from it; one toward it (a taker
     # who walked past the flyer and turns round for it) is not avoiding.
-    if len(steps):
-        rel = path[:-lag] - rxy[:end][:-lag]
-        away = np.einsum("ij,ij->i", steps, rel) > 0.0
-        turn_away = float(turns[away].max(initial=0.0))
-    else:
-        turn_away = 0.0
+    # (A path no longer than the lag has no steps, and these slices are empty with them.)
+    away = np.einsum("ij,ij->i", steps, path[:-lag] - rxy[:end][:-lag]) > 0.0
+    turn_away = float(turns[away].max(initial=0.0))
 
     # The arm as the video shows it: when it started extending (None: it never did).
     arm = obs.arm_extension[sel]
