@@ -18,13 +18,12 @@ from handing_sim.pedestrians.roles import FIRST, NONE, SECOND
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _pair(a, b, xy, vel, pref, heading, excluded, reach, cos_fov, horizon, threshold, margin,
-          second, min_time):  # fmt: skip
-    """Walker a's correction for walker b, as `_give_way_neighbours` computes it: (in
-    conflict, x, y)."""
-    dpx, dpy = xy[b, 0] - xy[a, 0], xy[b, 1] - xy[a, 1]
+def _pair(a, b, dpx, dpy, heading, vel, pref, reach, cos_fov, horizon, threshold, margin, second,
+          min_time):  # fmt: skip
+    """Walker a's correction for walker b, `dpx, dpy` from a to b (xy[b] - xy[a], coordinate
+    by coordinate), as `_give_way_neighbours` computes it: (in conflict, x, y)."""
     dist = np.sqrt(dpx * dpx + dpy * dpy)
-    if not (dist <= reach) or excluded[a, b]:
+    if not (dist <= reach):
         return False, 0.0, 0.0
     if not ((dpx * heading[a, 0] + dpy * heading[a, 1]) / max(dist, 1e-9) >= cos_fov):
         return False, 0.0, 0.0
@@ -56,22 +55,6 @@ def _pair(a, b, xy, vel, pref, heading, excluded, reach, cos_fov, horizon, thres
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _summed(keys, tx, ty, count, n):
-    """(any pair in conflict, each walker's corrections (n, 2)): the terms of the pairs
-    (`keys`: a * n + b) added per walker from +0.0 in the order of the other's index, as
-    `neighbours.row_sums` adds them."""
-    out = np.zeros((n, 2))
-    if count == 0:
-        return False, out
-    order = np.argsort(keys[:count])
-    for k in order:
-        a = keys[k] // n
-        out[a, 0] += tx[k]
-        out[a, 1] += ty[k]
-    return True, out
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def corrections(
     walkers: np.ndarray,
     xy: np.ndarray,
@@ -89,15 +72,16 @@ def corrections(
 ) -> tuple[bool, np.ndarray]:
     """(any pair in conflict, the corrections (n, 2) summed per walker) over the ordered pairs
     of the `walkers` (indices) within `reach` of each other, as `_give_way_neighbours` computes
-    them. The pairs are found through a grid of square cells a hair wider than `reach`: a pair
-    whose distance as `_pair` computes it is within `reach` differs by at most that in each
-    coordinate, so it lies in the same or adjacent cells and passes the box test, and the
-    sums do not depend on the order the pairs are met in. About linear in walkers at a given
-    density, as the k-d tree that `_give_way_neighbours` uses."""
+    them. The pairs are found through a grid of square cells a hair wider than half of
+    `reach`: a pair whose distance as `_pair` computes it is within `reach` differs by at most
+    that in each coordinate, so it lies at most two cells apart and passes the box test, and
+    the sums do not depend on the order the pairs are met in. About linear in walkers at a
+    given density, as the k-d tree that `_give_way_neighbours` uses."""
     n = len(xy)
     w = len(walkers)
+    out = np.zeros((n, 2))
     if w < 2:
-        return _summed(np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), 0, n)
+        return False, out
     x0, y0 = xy[walkers[0], 0], xy[walkers[0], 1]
     x1, y1 = x0, y0
     for r in range(w):
@@ -105,14 +89,18 @@ def corrections(
         x0, x1 = min(x0, x), max(x1, x)
         y0, y1 = min(y0, y), max(y1, y)
     # The box test's half-width, a hair beyond `reach` (a coordinate difference an ulp beyond
-    # it can still give a distance within it), and cells wider still, so that two coordinates
-    # that far apart fall in the same or adjacent cells whatever the quotients' rounding.
+    # it can still give a distance within it), and cells a hair wider than half of it, so
+    # that two coordinates that far apart fall at most two cells apart whatever the quotients'
+    # rounding. Half-width cells: the 5 x 5 cells searched cover 0.69 of the 3 x 3 cells of
+    # the box's width (2.25 against 3.24 box widths squared), and the candidates with them.
     box = reach * (1.0 + 1e-9) + 1e-9
     box2 = box * box
-    size = box * (1.0 + 1e-6)
-    # Wider cells where the walkers are spread thin: a few cells per walker at most.
+    size = 0.5 * box * (1.0 + 1e-6)
+    # Wider cells where the walkers are spread thin: a few cells per walker at most (from a
+    # box's width on, adjacent cells are enough).
     while (int((x1 - x0) / size) + 1) * (int((y1 - y0) / size) + 1) > 4 * w + 16:
         size *= 2.0
+    span = 2 if size < box else 1
     nx, ny = int((x1 - x0) / size) + 1, int((y1 - y0) / size) + 1
     cx = np.empty(w, dtype=np.int64)
     cy = np.empty(w, dtype=np.int64)
@@ -123,43 +111,49 @@ def corrections(
         start[cx[r] * ny + cy[r] + 1] += 1
     for c in range(nx * ny):
         start[c + 1] += start[c]
+    # The walkers cell by cell, with their positions beside them: a column's cells are
+    # consecutive, so the cells searched in it are one run of members.
     members = np.empty(w, dtype=np.int64)
+    mx = np.empty(w)
+    my = np.empty(w)
     fill = start[:-1].copy()
     for r in range(w):
         c = cx[r] * ny + cy[r]
-        members[fill[c]] = walkers[r]
+        q = fill[c]
+        members[q] = walkers[r]
+        mx[q], my[q] = xy[walkers[r], 0], xy[walkers[r], 1]
         fill[c] += 1
-    # At most every walker's neighbours in the adjacent cells: room for every term, allocated
-    # once (arrays grown inside the loop would cost numba's reference counting at every pair).
-    room = 0
-    for gx in range(nx):
-        for gy in range(ny):
-            near = 0
-            for hx in range(max(gx - 1, 0), min(gx + 2, nx)):
-                for hy in range(max(gy - 1, 0), min(gy + 2, ny)):
-                    near += start[hx * ny + hy + 1] - start[hx * ny + hy]
-            room += (start[gx * ny + gy + 1] - start[gx * ny + gy]) * near
-    keys = np.empty(room, dtype=np.int64)
-    tx = np.empty(room)
-    ty = np.empty(room)
-    count = 0
+    # Each walker's terms, collected and then added from +0.0 in the order of the other's
+    # index, as `neighbours.row_sums` adds them (a walker has at most w - 1).
+    others = np.empty(w, dtype=np.int64)
+    tx = np.empty(w)
+    ty = np.empty(w)
+    any_conflict = False
     for r in range(w):
         a = walkers[r]
-        for gx in range(max(cx[r] - 1, 0), min(cx[r] + 2, nx)):
-            for gy in range(max(cy[r] - 1, 0), min(cy[r] + 2, ny)):
-                c = gx * ny + gy
-                for q in range(start[c], start[c + 1]):
-                    b = members[q]
-                    if b == a:
-                        continue
-                    dx, dy = xy[b, 0] - xy[a, 0], xy[b, 1] - xy[a, 1]
-                    if dx * dx + dy * dy > box2:  # beyond reach whatever the rounding
-                        continue
-                    hit, x, y = _pair(a, b, xy, vel, pref, heading, excluded, reach, cos_fov,
-                                      horizon, threshold, margin, second, min_time)  # fmt: skip
-                    if not hit:
-                        continue
-                    keys[count] = a * n + b
+        ax, ay = xy[a, 0], xy[a, 1]
+        count = 0
+        for gx in range(max(cx[r] - span, 0), min(cx[r] + span + 1, nx)):
+            column = gx * ny
+            first = start[column + max(cy[r] - span, 0)]
+            last = start[column + min(cy[r] + span + 1, ny)]
+            for q in range(first, last):
+                b = members[q]
+                if b == a:
+                    continue
+                dx, dy = mx[q] - ax, my[q] - ay
+                if dx * dx + dy * dy > box2 or excluded[a, b]:  # beyond reach whatever the rounding
+                    continue
+                hit, x, y = _pair(a, b, dx, dy, heading, vel, pref, reach, cos_fov, horizon,
+                                  threshold, margin, second, min_time)  # fmt: skip
+                if hit:
+                    others[count] = b
                     tx[count], ty[count] = x, y
                     count += 1
-    return _summed(keys, tx, ty, count, n)
+        if count == 0:
+            continue
+        any_conflict = True
+        for k in np.argsort(others[:count]):
+            out[a, 0] += tx[k]
+            out[a, 1] += ty[k]
+    return any_conflict, out

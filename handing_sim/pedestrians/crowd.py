@@ -78,6 +78,11 @@ def _carried_rows(before: dict[int, int], pids: list[int]) -> tuple[np.ndarray, 
     return np.array(rows, dtype=np.intp), [k for k, r in enumerate(rows) if r < 0]
 
 
+def _row_of(entry: tuple) -> int:
+    """The row an entry of `Crowd._log_behaviour`'s list belongs to (its first item)."""
+    return entry[0]
+
+
 @dataclass
 class _Person:
     pid: int
@@ -123,6 +128,7 @@ class _Roster:
     free_speed: np.ndarray  # (n,) m/s
     goals: np.ndarray  # (n, 2)
     partners: np.ndarray  # (n, n) bool: row k's walking partner, who it does not anticipate
+    paired: list[int]  # the rows whose walking partner is in the hall too, ascending
     # What CrowdState shows of them (read-only: every state of these people shares them).
     ids: np.ndarray  # (n,) int64
     heights: np.ndarray
@@ -149,9 +155,11 @@ class _Roster:
         pids = [p.pid for p in people]
         index = {pid: k for k, pid in enumerate(pids)}
         partners = np.zeros((n, n), dtype=bool)
+        paired = []
         for k, p in enumerate(people):
             if p.partner is not None and p.partner in index:
                 partners[k, index[p.partner]] = True
+                paired.append(k)
         src, fresh = _carried_rows({} if previous is None else previous.index, pids)
         if len(fresh) == n:
             # Every person's constants in one array (one pass over the people, not one per
@@ -171,6 +179,7 @@ class _Roster:
             table[:, 0].copy(),
             table[:, 1:3].copy(),
             partners,
+            paired,
             np.array(pids, dtype=np.int64),
             *(table[:, k].copy() for k in range(3, 8)),
             index,
@@ -426,7 +435,7 @@ class Crowd:
         agents = roster.agents
         new = self._loco.step(agents, xy, vel, pref)
         self._log_deflection(t, people, agents, xy, vel, pref, new, robot_xy, dt)
-        self._log_behaviour(t, people, intents, new, xy, vel)
+        self._log_behaviour(t, people, intents, new, xy, vel, roster)
         speed = np.hypot(new[:, 0], new[:, 1])
         heading = np.arctan2(new[:, 1], new[:, 0])
         rows = zip(people, new, intents, (speed > 0.2).tolist(), heading.tolist(), strict=True)
@@ -586,8 +595,11 @@ class Crowd:
         standing = (speed < sp.standing_speed.value).tolist()
         if not any(standing):
             return
-        walkers = [k for k, p in enumerate(people) if not standing[k] and p.mind.may_look]
-        if not walkers:
+        # Everyone on the move looks first; only those who see someone standing are asked
+        # whether social influence can still stop them (each viewer's row is its own, so the
+        # same rows and the same walkers, in the same order, as asking everyone first).
+        viewers = [k for k, still in enumerate(standing) if not still]
+        if not viewers:
             return
         facing = np.array([np.cos(yaw), np.sin(yaw)]).T.copy()  # as np.stack(axis=1), C order
         heading = headings_of(vel, yaw, speed)
@@ -599,17 +611,23 @@ class Crowd:
                 xy,
                 speed,
                 heading,
-                np.array(walkers, dtype=np.int64),
+                np.array(viewers, dtype=np.int64),
                 sp.standing_speed.value,
                 sp.range.value,
                 math.cos(fov),
             )
         else:
-            them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(walkers))
+            them, seen = seen_standing(xy, speed, heading, fov, sp, np.array(viewers))
+        rows = [
+            r for r in np.flatnonzero(seen.any(axis=1)).tolist() if people[viewers[r]].mind.may_look
+        ]
+        if not rows:
+            return
+        # Each looker's row of `seen` by its bytes, sliced from one copy of the rows.
+        mask = seen[rows]
+        raw, width = mask.tobytes(), mask.shape[1]
         keyed = [
-            (k, row.tobytes(), row)
-            for k, row, any_seen in zip(walkers, seen, seen.any(axis=1).tolist(), strict=True)
-            if any_seen
+            (viewers[r], raw[i * width : (i + 1) * width], mask[i]) for i, r in enumerate(rows)
         ]
         # Walkers who see the same standing people see the same focus: each set's once.
         focus = self._foci({key: row for _, key, row in keyed}, them, xy, facing)
@@ -741,19 +759,26 @@ class Crowd:
         vel: np.ndarray,
         xy: np.ndarray,
         prior: np.ndarray,
+        roster: _Roster,
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read).
         `vel`: the velocities just chosen; `xy` and `prior`: where everyone is and the velocity
         they walked into the step with (the rows of each p.xy and p.vel)."""
-        logged = []  # (k, person, mode, following, side) of those acting on a decision
-        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
-            if intent.mode is not Mode.WALK:
-                logged.append((k, p, intent.mode, False, intent.side))
-                continue
-            leader = self._leader(p)
-            if leader is not None:  # walking on, copying a partner who is not
-                logged.append((k, p, leader.mind.intent.mode, True, leader.mind.intent.side))
+        # (k, person, mode, following, side) of those acting on a decision, in row order:
+        # their own, or, walking on, a partner's who is not.
+        walk = Mode.WALK
+        logged = [
+            (k, people[k], intent.mode, False, intent.side)
+            for k, intent in enumerate(intents)
+            if intent.mode is not walk
+        ]
+        copying = self._copying(people, intents, roster)
+        if copying:
+            for k in copying:
+                leader = self._people[people[k].partner].mind.intent  # type: ignore[index]
+                logged.append((k, people[k], leader.mode, True, leader.side))
+            logged.sort(key=_row_of)
         if not logged:
             return
         # The logged rows only: np.hypot element by element gives the same floats whichever
@@ -790,14 +815,18 @@ class Crowd:
         to_goal = roster.goals - xy
         dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-9)
         pref = to_goal / dist[:, None] * roster.free_speed[:, None]
+        # A walker who follows no partner walks straight to the goal: its row already is
+        # `_preferred`'s u * v0 (the same floats). Each other row is its own, whatever the
+        # order they are filled in.
+        walk, detour = Mode.WALK, Mode.DETOUR
         detouring = []
-        for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
-            # A walker who follows no partner walks straight to the goal: its row already is
-            # `_preferred`'s u * v0 (the same floats).
-            if intent.mode is Mode.DETOUR and giver is not None:
+        for k in [k for k, intent in enumerate(intents) if intent.mode is not walk]:
+            if intents[k].mode is detour and giver is not None:
                 detouring.append(k)
-            elif intent.mode is not Mode.WALK or self._leader(p) is not None:
-                pref[k] = self._preferred(p, intent, giver)
+            else:
+                pref[k] = self._preferred(people[k], intents[k], giver)
+        for k in self._copying(people, intents, roster):
+            pref[k] = self._preferred(people[k], intents[k], giver)
         if len(detouring) >= _MANY_DETOURS:
             assert giver is not None
             sides = np.array([intents[k].side for k in detouring], dtype=float)
@@ -916,6 +945,16 @@ class Crowd:
             return None
         q = self._people.get(p.partner)
         return None if q is None or q.mind.intent.mode is Mode.WALK else q
+
+    def _copying(self, people: list[_Person], intents: list[Intent], roster: _Roster) -> list[int]:
+        """The rows of those walking on who copy a partner (`_leader`), ascending: only a row
+        whose partner is in the hall (`roster.paired`) can."""
+        walk = Mode.WALK
+        return [
+            k
+            for k in roster.paired
+            if intents[k].mode is walk and self._leader(people[k]) is not None
+        ]
 
     def _follow(self, p: _Person) -> np.ndarray | None:
         """A partner keeps abreast of the other when the other stops, detours or turns back,
