@@ -100,18 +100,11 @@ def test_pursuit_ends_beside_the_path_not_in_front():
     assert off_path > 0.4
 
 
-# A grid, not random examples: random ones fell inside the known defect below in about one run
-# in six (2 of 12 hypothesis seeds), so the suite's verdict was a lottery. The defect's cells
-# are strict xfails: when the controller is mended they pass, the xfail fails, and this test
-# says so.
-_DEFECT = pytest.mark.xfail(
-    strict=True,
-    reason="known defect (docs/testing.md): joining the walker's path from 1 m to its right, the "
-    "base steers at a point on the path and overshoots the heading by the turn it cannot stop "
-    "at 30 deg/s^2, so it comes to rest 16.3 deg off facing a 0.625 m/s walker",
-)
+# A grid, not random examples: random ones fell inside a defect, since mended (the carrot near
+# the walker, docs/testing.md), in about one run in six (2 of 12 hypothesis seeds), so the
+# suite's verdict was a lottery. Its three cells (0.625 m/s, 1 m to the right) are in the grid.
 _HEAD_ON = [
-    pytest.param(speed, offset, lane, marks=_DEFECT if (speed, offset) == (0.625, -1.0) else ())
+    (speed, offset, lane)
     # Up to 0.85 m/s: the robot comes to rest when the gap left is under what the walker closes
     # in one 100 ms control period, so the rest distance is 1.2 m plus up to 0.1 * speed; for
     # faster walkers that alone approaches the 0.1 m tolerance (docs/paper_readings.md)
@@ -187,3 +180,26 @@ def test_frontal_heads_for_a_point_of_the_path_ahead_of_the_target():
     aim, c = _aim_at((-5.0, 0.0), (0.6, 0.0), (3.0, -1.5, math.pi))
     assert c.meeting is not None and np.allclose(aim, c.meeting)
     assert abs(aim[1]) < 1e-9 and 0.0 < aim[0] < 1.0  # on the path, ahead of the target
+
+
+@pytest.mark.parametrize("tilt_deg", [-3.0, 0.0, 2.2])
+def test_frontal_on_the_path_near_the_target_heads_at_the_target(tilt_deg):
+    # The robot on the path (x axis) 2.15 m ahead of a walker at the origin, the track's
+    # direction tilted by `tilt_deg`: the carrot, 0.5 m ahead of the robot, would lie 1.65 m
+    # from the walker, within the arm's start distance (1.2 + 0.5 m), so the robot heads at the
+    # tracked position itself, whatever the tilt.
+    a = math.radians(tilt_deg)
+    velocity = (0.625 * math.cos(a), 0.625 * math.sin(a))
+    aim, c = _aim_at((0.0, 0.0), velocity, (2.15, 0.0, math.pi))
+    assert c._on_path
+    assert np.allclose(aim, (0.0, 0.0))
+
+
+def test_frontal_on_the_path_farther_out_heads_for_the_carrot():
+    # 4 m ahead of the walker, on a path tilted 2 deg: the carrot 0.5 m ahead of the robot on
+    # the tracked line, 3.5 m from the walker (by hand: 3.5 * (cos 2 deg, sin 2 deg)).
+    a = math.radians(2.0)
+    aim, c = _aim_at((0.0, 0.0), (0.625 * math.cos(a), 0.625 * math.sin(a)), (4.0, 0.0, math.pi))
+    assert c._on_path
+    along = 4.0 * math.cos(a)  # the robot's distance ahead of the walker along the line
+    assert np.allclose(aim, (along - 0.5) * np.array([math.cos(a), math.sin(a)]))

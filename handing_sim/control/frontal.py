@@ -136,7 +136,16 @@ class FrontalController(FrontalPursuitController):
         if abs(lateral) <= limit:
             self._on_path = True
             self.meeting = pos + along * u
-            return pos + max(along - fp.lookahead, 0.0) * u
+            carrot = along - fp.lookahead
+            # Once the carrot would lie within the arm's start distance of the target, head
+            # at the target itself: the line is drawn again every tick through the tracked
+            # position along the tracked velocity, so a degree of error in that direction
+            # moves it centimetres beside a robot standing on the path, and the short carrot
+            # turns that into a turn of several times the error (docs/testing.md), which the
+            # base cannot stop at its angular limit when the line swings back.
+            if carrot <= fp.stop_distance + fp.arm_lead:
+                return pos
+            return pos + carrot * u
         self._on_path = False
         self.meeting = self._meeting_point(state, pos, u, speed)
         return pos if self.meeting is None else self.meeting
