@@ -12,6 +12,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
+from operator import itemgetter
 
 import numpy as np
 
@@ -76,11 +77,6 @@ def _carried_rows(before: dict[int, int], pids: list[int]) -> tuple[np.ndarray, 
     the table of the people now, the newcomers' rows to be filled in."""
     rows = [before.get(pid, -1) for pid in pids]
     return np.array(rows, dtype=np.intp), [k for k, r in enumerate(rows) if r < 0]
-
-
-def _row_of(entry: tuple) -> int:
-    """The row an entry of `Crowd._log_behaviour`'s list belongs to (its first item)."""
-    return entry[0]
 
 
 @dataclass
@@ -778,7 +774,7 @@ class Crowd:
             for k in copying:
                 leader = self._people[people[k].partner].mind.intent  # type: ignore[index]
                 logged.append((k, people[k], leader.mode, True, leader.side))
-            logged.sort(key=_row_of)
+            logged.sort(key=itemgetter(0))
         if not logged:
             return
         # The logged rows only: np.hypot element by element gives the same floats whichever
