@@ -91,8 +91,8 @@ def test_a_step_hands_over_the_state_rebuilt_from_the_people_and_prefers_as_pref
     seen: list[tuple[np.ndarray, np.ndarray]] = []
     preferred_all = crowd._preferred_all
 
-    def checked(people, intents, giver, xy, roster):  # type: ignore[no-untyped-def]
-        pref = preferred_all(people, intents, giver, xy, roster)
+    def checked(people, intents, giver, xy, roster, acting, copying):  # type: ignore[no-untyped-def]
+        pref = preferred_all(people, intents, giver, xy, roster, acting, copying)
         for k, (p, intent) in enumerate(zip(people, intents, strict=True)):
             seen.append((pref[k], crowd._preferred(p, intent, giver)))
         return pref

@@ -421,7 +421,11 @@ class Crowd:
             intents = [m.intent for m in minds]
         if pp.social.enabled.value:
             self._social(t, dt, people, intents, xy, vel, yaw)
-        pref = self._preferred_all(people, intents, giver, xy, roster)
+        # Who acts on a decision this step: those not walking on, and walkers copying a
+        # partner who is not (`_leader`); the preferred velocities and the log read both.
+        acting = [k for k, intent in enumerate(intents) if intent.mode is not Mode.WALK]
+        copying = self._copying(people, intents, roster)
+        pref = self._preferred_all(people, intents, giver, xy, roster, acting, copying)
         if pp.anticipation.enabled.value:
             pref = self._anticipate(people, pref, xy, vel, yaw, roster)
         for p, row in zip(people, pref, strict=True):
@@ -431,7 +435,7 @@ class Crowd:
         agents = roster.agents
         new = self._loco.step(agents, xy, vel, pref)
         self._log_deflection(t, people, agents, xy, vel, pref, new, robot_xy, dt)
-        self._log_behaviour(t, people, intents, new, xy, vel, roster)
+        self._log_behaviour(t, people, intents, new, xy, vel, acting, copying)
         speed = np.hypot(new[:, 0], new[:, 1])
         heading = np.arctan2(new[:, 1], new[:, 0])
         rows = zip(people, new, intents, (speed > 0.2).tolist(), heading.tolist(), strict=True)
@@ -755,24 +759,20 @@ class Crowd:
         vel: np.ndarray,
         xy: np.ndarray,
         prior: np.ndarray,
-        roster: _Roster,
+        acting: list[int],
+        copying: list[int],
     ) -> None:
         """Ground truth only: how each person carries out a decision (the mode, own or copied
         from a partner, the speed, and where they walk, from which a detour's shift is read).
         `vel`: the velocities just chosen; `xy` and `prior`: where everyone is and the velocity
-        they walked into the step with (the rows of each p.xy and p.vel)."""
-        # (k, person, mode, following, side) of those acting on a decision, in row order:
-        # their own, or, walking on, a partner's who is not.
-        walk = Mode.WALK
-        logged = [
-            (k, people[k], intent.mode, False, intent.side)
-            for k, intent in enumerate(intents)
-            if intent.mode is not walk
-        ]
-        copying = self._copying(people, intents, roster)
+        they walked into the step with (the rows of each p.xy and p.vel); `acting` and
+        `copying`: the rows acting on a decision of their own and those copying a partner's
+        (`step`)."""
+        # (k, person, mode, following, side) of those acting on a decision, in row order.
+        logged = [(k, people[k], intents[k].mode, False, intents[k].side) for k in acting]
         if copying:
             for k in copying:
-                leader = self._people[people[k].partner].mind.intent  # type: ignore[index]
+                leader = self._leader(people[k]).mind.intent  # type: ignore[union-attr]
                 logged.append((k, people[k], leader.mode, True, leader.side))
             logged.sort(key=itemgetter(0))
         if not logged:
@@ -805,23 +805,25 @@ class Crowd:
         giver: GiverAppearance | None,
         xy: np.ndarray,
         roster: _Roster,
+        acting: list[int],
+        copying: list[int],
     ) -> np.ndarray:
         """Everyone's preferred velocity (n, 2): straight to the goal at the free speed for
-        those walking on their own (all rows at once), `_preferred` for the others."""
+        those walking on their own (all rows at once), `_preferred` for the others: the rows
+        `acting` on a decision of their own and those `copying` a partner's (`step`)."""
         to_goal = roster.goals - xy
         dist = np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-9)
         pref = to_goal / dist[:, None] * roster.free_speed[:, None]
         # A walker who follows no partner walks straight to the goal: its row already is
         # `_preferred`'s u * v0 (the same floats). Each other row is its own, whatever the
         # order they are filled in.
-        walk, detour = Mode.WALK, Mode.DETOUR
         detouring = []
-        for k in [k for k, intent in enumerate(intents) if intent.mode is not walk]:
-            if intents[k].mode is detour and giver is not None:
+        for k in acting:
+            if intents[k].mode is Mode.DETOUR and giver is not None:
                 detouring.append(k)
             else:
                 pref[k] = self._preferred(people[k], intents[k], giver)
-        for k in self._copying(people, intents, roster):
+        for k in copying:
             pref[k] = self._preferred(people[k], intents[k], giver)
         if len(detouring) >= _MANY_DETOURS:
             assert giver is not None
