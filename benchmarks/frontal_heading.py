@@ -13,12 +13,15 @@ tests/test_frontal.py's head-on meetings)."""
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from handing_sim.analysis.replay import track_path
+from handing_sim.analysis.report import load_recording
+from handing_sim.core.results_folder import load_records
 
 REST_SPEED = 0.03  # m/s, as tests/test_frontal.py judges the base at rest
 TOLERANCE_DEG = 15.0
@@ -40,17 +43,15 @@ def _error_at(robot: np.ndarray, people: np.ndarray, target: np.ndarray, k: int)
 def heading_errors(folder: Path) -> dict[int, tuple[float | None, float | None]]:
     """Per frontal trial whose arm started: (error at the arm's start, error at first rest)."""
     out = {}
-    for line in (folder / "trials.jsonl").read_text().splitlines():
-        record = json.loads(line)
-        if record["condition"] != "frontal" or record.get("t_armstart") is None:
+    for (condition, trial), record in load_records(folder).items():
+        if condition != "frontal" or record.t_armstart is None:
             continue
-        path = folder / "trajectories" / f"frontal_{record['trial']:05d}.npz"
-        with np.load(path) as z:
-            t, robot, people, target = z["t"], z["robot"], z["people"], z["target"]
-        k = int(np.argmin(np.abs(t - record["t_armstart"])))
+        z = load_recording(track_path(folder, condition, trial))
+        t, robot, people, target = z["t"], z["robot"], z["people"], z["target"]
+        k = int(np.argmin(np.abs(t - record.t_armstart)))
         speed = np.r_[np.hypot(*np.diff(robot[:, :2], axis=0).T) / np.diff(t), 0.0]
         rest = next((j for j in range(k, len(t)) if speed[j] < REST_SPEED), None)
-        out[record["trial"]] = (
+        out[trial] = (
             _error_at(robot, people, target, k),
             None if rest is None else _error_at(robot, people, target, rest),
         )
