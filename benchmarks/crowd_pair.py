@@ -7,6 +7,7 @@ see the same load. Each worker first steps a crowd untimed, so that imports and 
 ORCA's kernels are loaded.
 
     python benchmarks/crowd_pair.py BEFORE_TREE AFTER_TREE [--sizes 30,100,300] [--rounds 4]
+        [--python-before PYTHON] [--python-after PYTHON]
 
 Per size: ms per 0.1 s step for each checkout, whether the two walked the same crowd bit for
 bit (where everyone ended and every record: a change that keeps the floats must print yes),
@@ -64,10 +65,15 @@ def main() -> None:
     parser.add_argument("after", type=Path)
     parser.add_argument("--sizes", default="30,100,300")
     parser.add_argument("--rounds", type=int, default=4)
+    _pair["add_interpreters"](parser)
     args = parser.parse_args()
     trees = [args.before.resolve(), args.after.resolve()]
     sizes = [int(s) for s in args.sizes.split(",")]
-    workers = [_pair["start_worker"](tree, _WORKER) for tree in trees]
+    pythons = [args.python_before, args.python_after]
+    workers = [
+        _pair["start_worker"](tree, _WORKER, python=python)
+        for tree, python in zip(trees, pythons, strict=True)
+    ]
     best: dict[tuple[int, int], float] = {}
     prints: dict[tuple[int, int], set[str]] = {}
     try:
