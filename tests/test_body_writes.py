@@ -69,6 +69,48 @@ def test_prepared_positions_are_the_step_by_step_ones(seed: int, n: int, watch_a
             assert np.array_equal(x, y)
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 6), written=st.integers(0, 18))
+def test_followed_hands_are_the_synced_ones(seed: int, n: int, written: int) -> None:
+    """`follow` (a physics step that has run, the writes left for later) returns the hands a
+    `sync` at the same time would write, with the flyer site moving between the steps, and
+    `place_followed` then leaves the world as that sync did, after a write in between (one
+    before a handover) or only at the end."""
+    rng = np.random.default_rng(seed)
+    ids = np.arange(n) + 7
+    state = people_around_robot(rng, 0.0, ids, rng.random(n) < 0.6)
+    picked = np.flatnonzero(rng.random(n) < 0.7)
+    rows = picked if len(picked) else np.arange(n)
+    times = tuple(state.t + (k + 1) * DT for k in range(19))
+    world = _WORLD
+    sites = world.hand_position() + rng.normal(0.0, 0.05, (len(times), 3))
+    runs = []
+    for followed in (False, True):
+        world.reset()
+        bodies = PedestrianBodies(world)
+        bodies.begin(state, state.t)
+        bodies.sync(state.t)  # everyone placed, as the control step before leaves them
+        bodies.prepare(times, rows)
+        hands, written_at = [], []
+        for k, (ts, site) in enumerate(zip(times, sites, strict=True)):
+            if followed:
+                hands.append(bodies.follow(ts, rows, site))
+                if k == written:
+                    bodies.place_followed()
+            else:
+                bodies.sync(ts, rows, site)
+                hands.append(world.ped_hand_rows(bodies.slots_of(rows)))
+            if k == written:
+                written_at.append(world.data.mocap_pos.copy())
+        bodies.place_followed()
+        runs.append((hands, written_at, world.data.mocap_pos.copy(), world.data.mocap_quat.copy()))
+    (hands_a, at_a, pos_a, quat_a), (hands_b, at_b, pos_b, quat_b) = runs
+    assert hands_a == hands_b
+    assert all(np.array_equal(x, y) for x, y in zip(at_a, at_b, strict=True))
+    assert np.array_equal(pos_a, pos_b)
+    assert np.array_equal(quat_a, quat_b)
+
+
 finite = st.floats(-50.0, 50.0, allow_nan=False)
 
 

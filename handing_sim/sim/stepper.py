@@ -34,7 +34,7 @@ from __future__ import annotations
 import copy
 import math
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -294,6 +294,7 @@ class PedestrianBodies:
         self._leaving: list[int] = []
         self._entering: list[tuple[int, float]] = []
         self._t_hand = 0.0
+        self._followed: tuple[_Subset, np.ndarray] | None = None  # `follow`'s, not yet written
 
     def state(self) -> _BodiesState:
         """A copy of what carries over between control steps (see `set_state`)."""
@@ -301,7 +302,7 @@ class PedestrianBodies:
         return copy.deepcopy(self._keep)
 
     def set_state(self, kept: _BodiesState) -> None:
-        self._pack, self._subset_cache = None, None
+        self._pack, self._subset_cache, self._followed = None, None, None
         self._leaving, self._entering = [], []
         self._keep = copy.deepcopy(kept)
 
@@ -579,6 +580,30 @@ class PedestrianBodies:
         sub, points = moved
         # The orientations hold for the whole control step: set once per subset.
         world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
+        sub.placed = True
+
+    def follow(self, t: float, rows: np.ndarray, site: np.ndarray) -> list[list[float]]:
+        """`sync(t, rows, site)` for a physics step that has already run, in a control step in
+        which nobody enters or leaves (`walking`): the rows' hands moved on to `t` and returned
+        in row order, as plain floats (the values the sync would write), the writes into the
+        world left for `place_followed`. Nothing MuJoCo computed of that step read them (hands
+        collide with nothing), so only the last of a run of such syncs, and one after which
+        someone takes the flyer (its holder's hand places the flyer), need be written."""
+        if self._leaving or self._entering:
+            raise RuntimeError("follow() is for control steps in which nobody enters or leaves")
+        moved = self._move(t, rows, site)
+        assert moved is not None  # the rows are the pack's
+        self._followed = moved
+        sub, points = moved
+        return points[len(sub.index) :].tolist()
+
+    def place_followed(self) -> None:
+        """Write into the world what the last `follow` moved (nothing if it was written)."""
+        moved, self._followed = self._followed, None
+        if moved is None:
+            return
+        sub, points = moved
+        self.world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
         sub.placed = True
 
     def _move(
@@ -885,11 +910,15 @@ class Stepper:
         world.check_warnings()  # where the per-step path would have stopped, it stops
         bodies.prepare(times[:-1], rows)
         handover: tuple[float, int] | None = None
+        # The syncs' writes into the world wait (`follow`): the handover rule measures the hands
+        # they would write, and only the last step's (before the last physics step) and those
+        # before a handover are written.
         for ts, site in zip(times[:-1], sites, strict=True):
-            bodies.sync(ts, rows, site)
-            slot = self._handover_near(ts, slots, site)
+            hands = bodies.follow(ts, rows, site)
+            slot = self._handover_near(ts, slots, site, hands, bodies.place_followed)
             if slot is not None and handover is None:
                 handover = (ts, slot)
+        bodies.place_followed()
         if starts[-1] == n - 1:  # else the rollout left the last run's row in place
             world.write_ctrl(ids, plan[-1])
         world.advance(1)
@@ -897,11 +926,18 @@ class Stepper:
         return True, handover
 
     def _handover_near(
-        self, t: float, slots: list[int] | None, site: np.ndarray | None = None
+        self,
+        t: float,
+        slots: list[int] | None,
+        site: np.ndarray | None = None,
+        hands: list[list[float]] | None = None,
+        before_handover: Callable[[], None] | None = None,
     ) -> int | None:
         """The handover rule at `t`, measuring only the hands of `slots` (None: every hand, the
         plain `HandoverMonitor.update`) against the flyer site `site` (by default the world's
-        now)."""
+        now); `hands`: the slots' hands, where they are not yet written into the world
+        (`PedestrianBodies.follow`), which `before_handover` then writes before a hand takes
+        the flyer."""
         world, monitor = self.world, self.monitor
         if slots is None or not self.shortcuts:
             return monitor.update(world, t)
@@ -912,9 +948,10 @@ class Stepper:
         # of the sum) as the monitor's array version, so both give the same answer.
         fx, fy, fz = (world.hand_position() if site is None else site).tolist()
         radius = monitor.radius_m
+        rows = world.ped_hand_rows(slots) if hands is None else hands
         near = [
             k
-            for k, (x, y, z) in zip(slots, world.ped_hand_rows(slots), strict=True)
+            for k, (x, y, z) in zip(slots, rows, strict=True)
             if math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy) + (z - fz) * (z - fz)) <= radius
         ]
         if not near:  # the common case, as the monitor takes it: nobody's hand at the flyer
@@ -923,6 +960,8 @@ class Stepper:
         inside[near] = True
         k = monitor.decide(t, n, inside)
         if k is not None:
+            if before_handover is not None:
+                before_handover()  # the flyer goes to the taker's hand where it is written
             world.give_flyer_to(k)
         return k
 
