@@ -4,7 +4,8 @@ trials) in wall seconds with 1 and 2 workers.
 
     python benchmarks/trial.py [--trials 4] [--skip-experiment] [--warmup drawn|simulated]
 
-Per trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
+It first names the interpreter (version and installation: its build moves every figure). Per
+trial it prints where the wall time went: the crowd-only warm-up (no physics), MuJoCo's
 mj_step inside the trial (with the rollout calls that run some control steps' physics steps,
 and the single steps that replay a remembered control step), and everything else (crowd,
 tracker, controller, recording, coder); and how many control steps the world's memo replayed.
@@ -22,7 +23,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import platform
 import runpy
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Hashable
@@ -124,6 +127,9 @@ def main() -> None:
             loaded, scenario=loaded.scenario.override("trial.warmup", args.warmup)
         )
     print(f"warm-up: {loaded.scenario.trial.warmup}")
+    # Most of a trial outside physics is the interpreter's: its build moves every figure
+    # (docs/performance.md, the interpreter's row).
+    print(f"python: {platform.python_version()} from {sys.base_prefix}")
     world = World(loaded.scenario.hall, n_pedestrians=loaded.scenario.trial.pedestrian_slots)
     watch = Stopwatches()
     originals = {name: getattr(owner, attr) for name, (owner, attr) in _PARTS.items()}
