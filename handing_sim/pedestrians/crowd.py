@@ -514,10 +514,12 @@ class Crowd:
                     active[k] = False
             percepts = table.percepts(len(xy), skip)
         # A walker who sees no giver changes nothing in `Mind.update` (Mind.idle): skipped.
-        return [
-            m.intent if not go or (percept is None and m.idle) else m.update(t, dt, percept)
-            for m, percept, go in zip(minds, percepts, active, strict=True)
-        ]
+        intents = [m.intent for m in minds]
+        for k in [k for k, go in enumerate(active) if go]:
+            m, percept = minds[k], percepts[k]
+            if percept is not None or not m.idle:
+                intents[k] = m.update(t, dt, percept)
+        return intents
 
     def _positions_velocities(
         self, people: list[_Person], pids: list[int]
@@ -585,12 +587,12 @@ class Crowd:
         the hazard that count sets. Only positions, speeds and facings are read (`xy`, `vel`,
         `yaw`: everyone's at the step's start)."""
         sp = self.params.social
-        for k, p in enumerate(people):
-            if p.mind.look_point is None:  # no look to end (`look_over` would do nothing)
-                continue
-            p.mind.look_over(t)
-            if p.mind.intent is not intents[k] and p.mind.intent.mode is Mode.WALK:
-                intents[k] = p.mind.intent
+        # Only a mind looking somewhere has a look to end (`look_over` does nothing to others).
+        for k in [k for k, p in enumerate(people) if p.mind.look_point is not None]:
+            mind = people[k].mind
+            mind.look_over(t)
+            if mind.intent is not intents[k] and mind.intent.mode is Mode.WALK:
+                intents[k] = mind.intent
         speed = np.hypot(vel[:, 0], vel[:, 1])
         standing = (speed < sp.standing_speed.value).tolist()
         if not any(standing):
