@@ -575,11 +575,13 @@ class PedestrianBodies:
                 world.activate_pedestrian(slot, height)
             self._entering = []
         moved = self._move(t, rows, site)
-        if moved is None:
-            return
-        sub, points = moved
+        if moved is not None:
+            self._place(*moved)
+
+    def _place(self, sub: _Subset, points: np.ndarray) -> None:
+        """Write `_move`'s positions of `sub` into the world."""
         # The orientations hold for the whole control step: set once per subset.
-        world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
+        self.world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
         sub.placed = True
 
     def follow(self, t: float, rows: np.ndarray, site: np.ndarray) -> list[list[float]]:
@@ -600,11 +602,8 @@ class PedestrianBodies:
     def place_followed(self) -> None:
         """Write into the world what the last `follow` moved (nothing if it was written)."""
         moved, self._followed = self._followed, None
-        if moved is None:
-            return
-        sub, points = moved
-        self.world.place_pedestrian_points(sub.ids, points, None if sub.placed else sub.quats)
-        sub.placed = True
+        if moved is not None:
+            self._place(*moved)
 
     def _move(
         self, t: float, rows: np.ndarray | None, site: np.ndarray | None = None
